@@ -1,0 +1,61 @@
+"""The ``rlpr-lab`` command: a thin layer that parses arguments and calls sim/ and rlpr/.
+
+Each command group lives in ``app/commands/<group>.py`` and exposes ``register(subparsers)``,
+adding its parsers with ``set_defaults(run=<function(args) -> int>)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from app.errors import UserError
+
+COMMAND_MODULES = ("world", "demo", "bench", "train", "evaluate", "transfer", "serve", "reproduce")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="rlpr-lab",
+        description="RLPR Lab: watch and teach how a robot learns to navigate with RLPR "
+        "(Frommberger's noise-affected navigation and transfer experiments).",
+    )
+    subparsers = parser.add_subparsers(title="commands", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"app.commands.{name}")
+        except ModuleNotFoundError as error:
+            if error.name == f"app.commands.{name}":
+                continue  # that command group is not built yet
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run = getattr(args, "run", None)
+    if run is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except UserError as error:
+        print(f"rlpr-lab: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rlpr-lab: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
