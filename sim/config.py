@@ -50,6 +50,7 @@ class SimConfig(BaseModel):
     reward_step: float = Field(0.0, description="[choice] Reward of every other step.")
     reward_spin: float = Field(-0.05, description="[choice] Reward of the spin escape action.")
     reward_back_up: float = Field(-0.05, description="[choice] Reward of the back-up escape action.")
+    start_clearance: float = Field(0.1, ge=0, le=5, description="[choice] Random starts keep at least robot_radius + this from every wall, m.")
     step_limit: int = Field(400, ge=1, le=100_000, description="[choice] Steps after which an episode is truncated.")
 
     # --- landmark scans ----------------------------------------------------------------
@@ -93,6 +94,7 @@ class SimConfig(BaseModel):
             reward_step=self.reward_step,
             reward_spin=self.reward_spin,
             reward_back_up=self.reward_back_up,
+            start_clearance=self.start_clearance,
             step_limit=self.step_limit,
             ray_angles=np.asarray(self.ray_angles, dtype=np.float64),
             landmark_range=self.landmark_range,
@@ -126,6 +128,7 @@ class SimParams(NamedTuple):
     reward_step: float
     reward_spin: float
     reward_back_up: float
+    start_clearance: float
     step_limit: int
     ray_angles: np.ndarray
     landmark_range: float

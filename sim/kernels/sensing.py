@@ -1,0 +1,210 @@
+"""One observation of the robot, and one step of an episode, compiled with numba.
+
+An observation is the landmark scan (which wall each of the ``num_rays`` rays hits first,
+or -1) and the detected line segments in the robot frame (+y along the heading, +x to the
+right). Line detection sees what a laser range finder on the robot could see: the parts of
+walls within ``line_range`` that no nearer wall hides; then the rho noise model and
+prolongation apply (``sim/kernels/noise.py``). Landmark reliability ``sigma``: each scan is
+correct with probability sigma, else it reports -1.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from sim.arrays import WorldArrays
+from sim.config import (
+    BACK_UP,
+    COLLISION,
+    GOAL,
+    RUNNING,
+    SPIN,
+    TIMEOUT,
+    SimParams,
+)
+from sim.kernels.geometry import ray_cast, visible_intervals, walls_near
+from sim.kernels.noise import (
+    cut_holes,
+    draw_holes,
+    draw_jitter,
+    max_holes_per_wall,
+    pieces_to_lines,
+)
+from sim.kernels.robot import collides, in_goal, move
+
+
+class SensorBuffers(NamedTuple):
+    """Preallocated arrays one observation is written into (see docs/architecture.md)."""
+
+    near: np.ndarray  # (num_walls,) int64 indices of walls within sensor range
+    landmarks: np.ndarray  # (num_rays,) int64 reported landmark id, -1 = none
+    ray_wall: np.ndarray  # (num_rays,) int64 true wall hit, -1 = none within range
+    ray_distance: np.ndarray  # (num_rays,) float64 distance to the hit (range when none)
+    ray_dropped: np.ndarray  # (num_rays,) bool: scan lost to sigma
+    vis_wall: np.ndarray  # (cap,) int64 visible pieces: wall index
+    vis_t0: np.ndarray  # (cap,) float64 ... and parameter interval along the wall
+    vis_t1: np.ndarray
+    holes: np.ndarray  # (num_walls, max_holes, 2) float64 hole intervals along each wall
+    hole_count: np.ndarray  # (num_walls,) int64
+    piece_wall: np.ndarray  # (cap,) int64 pieces after cutting the holes
+    piece_t0: np.ndarray
+    piece_t1: np.ndarray
+    jitter: np.ndarray  # (cap, 4) float64 uniforms of the endpoint moves
+    lines_world: np.ndarray  # (cap, 4) float64 detected segments, world frame
+    lines: np.ndarray  # (cap, 4) float64 detected segments, robot frame
+    counts: np.ndarray  # (4,) int64: near walls, visible pieces, noisy pieces, lines
+    scratch: np.ndarray  # (num_walls, 2) float64
+
+
+def make_buffers(arrays: WorldArrays, params: SimParams) -> SensorBuffers:
+    """Buffers sized for ``arrays`` and ``params`` (rho decides the hole capacity)."""
+    num_walls = arrays.walls.shape[0]
+    cap = params.max_lines
+    num_rays = params.ray_angles.shape[0]
+    holes = max_holes_per_wall(arrays.walls, params.rho, params.hole_unit_length)
+    return SensorBuffers(
+        near=np.zeros(num_walls, np.int64),
+        landmarks=np.full(num_rays, -1, np.int64),
+        ray_wall=np.full(num_rays, -1, np.int64),
+        ray_distance=np.zeros(num_rays, np.float64),
+        ray_dropped=np.zeros(num_rays, np.bool_),
+        vis_wall=np.zeros(cap, np.int64),
+        vis_t0=np.zeros(cap, np.float64),
+        vis_t1=np.zeros(cap, np.float64),
+        holes=np.zeros((num_walls, holes, 2), np.float64),
+        hole_count=np.zeros(num_walls, np.int64),
+        piece_wall=np.zeros(cap, np.int64),
+        piece_t0=np.zeros(cap, np.float64),
+        piece_t1=np.zeros(cap, np.float64),
+        jitter=np.zeros((cap, 4), np.float64),
+        lines_world=np.zeros((cap, 4), np.float64),
+        lines=np.zeros((cap, 4), np.float64),
+        counts=np.zeros(4, np.int64),
+        scratch=np.zeros((max(num_walls, 1), 2), np.float64),
+    )
+
+
+@njit(cache=True)
+def landmark_scan(
+    pose: np.ndarray, walls: np.ndarray, landmarks: np.ndarray, params: SimParams,
+    rng: np.random.Generator, buf: SensorBuffers,
+) -> None:
+    """The ``num_rays`` landmark scans, with sigma reliability (one uniform per ray if sigma < 1)."""
+    n_near = buf.counts[0]
+    for k in range(params.ray_angles.shape[0]):
+        angle = pose[2] + params.ray_angles[k]
+        wall, distance = ray_cast(
+            pose[0], pose[1], math.cos(angle), math.sin(angle), params.landmark_range,
+            walls, buf.near, n_near,
+        )
+        buf.ray_wall[k] = wall
+        buf.ray_distance[k] = distance
+        dropped = params.sigma < 1.0 and rng.random() >= params.sigma
+        buf.ray_dropped[k] = dropped
+        buf.landmarks[k] = -1 if (wall < 0 or dropped) else landmarks[wall]
+
+
+@njit(cache=True)
+def to_robot_frame(pose: np.ndarray, world: np.ndarray, n: int, out: np.ndarray) -> None:
+    """Robot frame: +y along the heading, +x to the right."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    for i in range(n):
+        for e in range(2):
+            dx, dy = world[i, 2 * e] - pose[0], world[i, 2 * e + 1] - pose[1]
+            out[i, 2 * e] = dx * s - dy * c
+            out[i, 2 * e + 1] = dx * c + dy * s
+
+
+@njit(cache=True)
+def detect_lines(
+    pose: np.ndarray, walls: np.ndarray, params: SimParams, rng: np.random.Generator,
+    buf: SensorBuffers, redraw_holes: bool,
+) -> int:
+    """Visible parts of the walls, cut by the rho holes, jittered, prolonged, robot frame."""
+    n_near = buf.counts[0]
+    n_vis = visible_intervals(
+        pose[0], pose[1], params.line_range, walls, buf.near, n_near,
+        buf.vis_wall, buf.vis_t0, buf.vis_t1, buf.scratch,
+    )
+    buf.counts[1] = n_vis
+    if params.rho >= 0:
+        if redraw_holes:
+            draw_holes(
+                rng, walls, buf.near, n_near, params.rho, params.hole_width,
+                params.hole_unit_length, buf.holes, buf.hole_count,
+            )
+        n_pieces = cut_holes(
+            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.holes, buf.hole_count,
+            buf.piece_wall, buf.piece_t0, buf.piece_t1,
+        )
+        draw_jitter(rng, n_pieces, buf.jitter)
+        jitter_size = params.endpoint_jitter
+        n_lines = pieces_to_lines(
+            walls, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
+            jitter_size, params.prolongation, buf.lines_world,
+        )
+    else:
+        n_pieces = n_vis
+        n_lines = pieces_to_lines(
+            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.jitter,
+            0.0, params.prolongation, buf.lines_world,
+        )
+    buf.counts[2] = n_pieces
+    buf.counts[3] = n_lines
+    to_robot_frame(pose, buf.lines_world, n_lines, buf.lines)
+    return n_lines
+
+
+@njit(cache=True)
+def observe(
+    pose: np.ndarray, walls: np.ndarray, landmarks: np.ndarray, params: SimParams,
+    rng: np.random.Generator, buf: SensorBuffers,
+) -> int:
+    """Fill ``buf`` with the observation at ``pose``; returns the number of detected lines.
+
+    Random draws, in this order: sigma (one per ray, only if sigma < 1), holes (per near
+    wall, only with rho noise drawn per step), jitter (four per noisy piece).
+    """
+    sensor_range = max(params.line_range, params.landmark_range)
+    buf.counts[0] = walls_near(pose[0], pose[1], sensor_range, walls, buf.near)
+    landmark_scan(pose, walls, landmarks, params, rng, buf)
+    return detect_lines(pose, walls, params, rng, buf, params.redraw_per_step)
+
+
+@njit(cache=True)
+def draw_episode_holes(walls: np.ndarray, params: SimParams, rng: np.random.Generator,
+                       buf: SensorBuffers) -> None:
+    """With ``noise_redraw = "episode"``: the holes of every wall, once per episode."""
+    if params.rho >= 0 and not params.redraw_per_step:
+        everything = np.arange(walls.shape[0])
+        draw_holes(rng, walls, everything, walls.shape[0], params.rho, params.hole_width,
+                   params.hole_unit_length, buf.holes, buf.hole_count)
+
+
+@njit(cache=True)
+def advance(
+    pose: np.ndarray, action: int, steps_taken: int, walls: np.ndarray, goal: np.ndarray,
+    params: SimParams, rng: np.random.Generator,
+) -> tuple[float, int]:
+    """One step of an episode: move, then collision (true walls), goal, step limit.
+
+    ``steps_taken`` counts the steps before this one. Returns (reward, status).
+    """
+    x0, y0 = pose[0], pose[1]
+    move(pose, action, params, rng)
+    if collides(x0, y0, pose[0], pose[1], params.robot_radius, walls):
+        return params.reward_collision, COLLISION
+    if in_goal(pose[0], pose[1], goal):
+        return params.reward_goal, GOAL
+    reward = params.reward_step
+    if action == SPIN:
+        reward = params.reward_spin
+    elif action == BACK_UP:
+        reward = params.reward_back_up
+    if steps_taken + 1 >= params.step_limit:
+        return reward, TIMEOUT
+    return reward, RUNNING
