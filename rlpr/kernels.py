@@ -1,0 +1,165 @@
+"""numba kernels for psi_r: the tau and tau' bits of the detected line segments.
+
+The regions are those of ``rlpr/regions.py`` (robot frame, +y heading, +x right, box
+``[-r, r]^2``, closed sets, R1..R8 unbounded). The kernel never builds polygons:
+
+* tau'(pair) = "one segment meets both regions of a neighbour pair". The union of each pair is
+  convex, so the part of a segment inside it is one interval, and both closed regions meet
+  that interval only if the interval meets their common boundary. So tau' is a segment-vs-ray
+  test against that boundary ray: the rays ``y = +-r`` and ``x = +-r`` leaving the box corners
+  outwards (and, for the split variant, the diagonals ``y = x``, ``y = -x`` from the front
+  corners). Four line crossings per segment give all six tau' bits of Eq. (1).
+* tau(R9..R13) = the segment meets an axis-aligned box: Liang-Barsky slab clipping, after one
+  bounding-box reject against the union of the near boxes (most walls are far away).
+
+Bit order as in ``rlpr.regions.bit_labels`` and ``docs/architecture.md``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# Bit positions of the boundary rays, (eq1, split). Ray names: side of the box, then which way.
+_EQ1_TAU_BITS = 6
+_SPLIT_TAU_BITS = 8
+
+
+@njit(cache=True)
+def _hits_box(
+    x0: float, y0: float, dx: float, dy: float, xmin: float, xmax: float, ymin: float, ymax: float
+) -> bool:
+    """Does the segment ``p0 + t (dx, dy)``, t in [0, 1], meet the closed box? (Liang-Barsky)"""
+    t0 = 0.0
+    t1 = 1.0
+    if dx == 0.0:
+        if x0 < xmin or x0 > xmax:
+            return False
+    else:
+        ta = (xmin - x0) / dx
+        tb = (xmax - x0) / dx
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 > t1:
+            return False
+    if dy == 0.0:
+        if y0 < ymin or y0 > ymax:
+            return False
+    else:
+        ta = (ymin - y0) / dy
+        tb = (ymax - y0) / dy
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+    return t0 <= t1
+
+
+@njit(cache=True)
+def _crossing(a0: float, a1: float, b0: float, b1: float) -> tuple[bool, float, float]:
+    """Where the segment crosses the line ``a = 0``, given ``a`` at both ends and another
+    coordinate ``b`` at both ends: (crosses, lowest b on the line, highest b on the line).
+    A segment lying on the line gives its whole b range."""
+    if (a0 > 0.0 and a1 > 0.0) or (a0 < 0.0 and a1 < 0.0):
+        return False, 0.0, 0.0
+    if a0 == a1:  # both zero: the segment lies on the line
+        return True, min(b0, b1), max(b0, b1)
+    b = b0 + (b1 - b0) * (a0 / (a0 - a1))
+    return True, b, b
+
+
+@njit(cache=True)
+def segment_bits(
+    x0: float, y0: float, x1: float, y1: float, split: bool, r: float, d: float
+) -> np.int64:
+    """psi_r bits that one segment ``(x0, y0)-(x1, y1)`` sets on its own."""
+    bits = np.int64(0)
+    # Bit positions: eq1 0..5 / split 0,1,3,4,6,7 for the axis rays, split 2 and 5 diagonals.
+    b_r1, b_r2, b_r3, b_r4, b_r5, b_r6 = 0, 1, 2, 3, 4, 5
+    near = _EQ1_TAU_BITS
+    if split:
+        b_r3, b_r4, b_r5, b_r6 = 3, 4, 6, 7
+        near = _SPLIT_TAU_BITS
+    # y = -r: R1|R2 for x >= r, R6|R7 for x <= -r.
+    hit, lo, hi = _crossing(y0 + r, y1 + r, x0, x1)
+    if hit:
+        if hi >= r:
+            bits |= np.int64(1) << b_r1
+        if lo <= -r:
+            bits |= np.int64(1) << b_r6
+    # y = r: R2|R3 for x >= r, R5|R6 for x <= -r.
+    hit, lo, hi = _crossing(y0 - r, y1 - r, x0, x1)
+    if hit:
+        if hi >= r:
+            bits |= np.int64(1) << b_r2
+        if lo <= -r:
+            bits |= np.int64(1) << b_r5
+    # x = r: R3|R4 for y >= r.
+    hit, lo, hi = _crossing(x0 - r, x1 - r, y0, y1)
+    if hit and hi >= r:
+        bits |= np.int64(1) << b_r3
+    # x = -r: R4|R5 for y >= r.
+    hit, lo, hi = _crossing(x0 + r, x1 + r, y0, y1)
+    if hit and hi >= r:
+        bits |= np.int64(1) << b_r4
+    if split:
+        # y = x from (r, r): R3a|R3b for x >= r; y = -x from (-r, r): R5b|R5a for x <= -r.
+        hit, lo, hi = _crossing(y0 - x0, y1 - x1, x0, x1)
+        if hit and hi >= r:
+            bits |= np.int64(1) << 2
+        hit, lo, hi = _crossing(y0 + x0, y1 + x1, x0, x1)
+        if hit and lo <= -r:
+            bits |= np.int64(1) << 5
+    # Near boxes, inside [-r-d, r+d] x [-r, r+d].
+    e = r + d
+    if max(x0, x1) < -e or min(x0, x1) > e or max(y0, y1) < -r or min(y0, y1) > e:
+        return bits
+    dx = x1 - x0
+    dy = y1 - y0
+    if _hits_box(x0, y0, dx, dy, r, e, -r, r):
+        bits |= np.int64(1) << near  # R9 right
+    if _hits_box(x0, y0, dx, dy, r, e, r, e):
+        bits |= np.int64(1) << (near + 1)  # R10 front-right
+    if _hits_box(x0, y0, dx, dy, -r, r, r, e):
+        bits |= np.int64(1) << (near + 2)  # R11 front
+    if _hits_box(x0, y0, dx, dy, -e, -r, r, e):
+        bits |= np.int64(1) << (near + 3)  # R12 front-left
+    if _hits_box(x0, y0, dx, dy, -e, -r, -r, r):
+        bits |= np.int64(1) << (near + 4)  # R13 left
+    return bits
+
+
+@njit(cache=True)
+def rlpr_code(
+    lines: np.ndarray, num_lines: int, split: bool, box_half_size: float, near_depth: float
+) -> np.int64:
+    """psi_r of the first ``num_lines`` rows ``(x0, y0, x1, y1)`` of ``lines`` (robot frame),
+    as an integer with bit k = ``1 << k`` (Eq. (1) if not ``split``, else Fig. 2c)."""
+    code = np.int64(0)
+    n = min(num_lines, lines.shape[0])
+    for i in range(n):
+        code |= segment_bits(
+            lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3], split, box_half_size, near_depth
+        )
+    return code
+
+
+@njit(cache=True)
+def segment_codes(
+    lines: np.ndarray, num_lines: int, split: bool, box_half_size: float, near_depth: float
+) -> np.ndarray:
+    """The bits each segment sets on its own, ``(num_lines,) int64`` (for the visualiser:
+    which wall lit which region). Their OR is :func:`rlpr_code`."""
+    n = min(num_lines, lines.shape[0])
+    out = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        out[i] = segment_bits(
+            lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3], split, box_half_size, near_depth
+        )
+    return out
