@@ -1,0 +1,418 @@
+"""Geometric checks of a well-formed :class:`~sim.world.World` (shapely + a grid flood fill).
+
+:func:`validate_world` returns every :class:`~sim.world.Problem` it finds (empty = usable):
+
+- no wall shorter than :data:`MIN_WALL_LENGTH`; walls, goal, start regions and test starts
+  inside the bounds;
+- the goal a valid polygon with an area, no wall through its interior;
+- no two walls crossing or overlapping (meeting at end points and T-junctions is fine);
+- each start region a valid polygon with room for the robot disc; each test start with room;
+- the goal reachable by the robot disc from every start region and test start, decided by a
+  flood fill on a grid (:func:`reachability`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+import shapely
+
+from sim.config import SimConfig
+from sim.world import Point, Problem, World
+
+ROBOT_RADIUS: float = SimConfig.model_fields["robot_radius"].default
+"""Robot disc radius used by the checks, m (SimConfig's default)."""
+MIN_WALL_LENGTH = 1e-6
+"""Shortest allowed wall, m."""
+MAX_GRID_CELLS = 4_000_000
+"""The reachability grid grows its cells beyond robot_radius / 4 to stay under this."""
+MAX_CUT_OFF = 0.01
+"""Largest share of a start region's free cells allowed to be cut off from the goal."""
+MAX_PER_KIND = 20
+"""At most this many problems of one kind are listed; one more line gives the count."""
+_TOUCH_TOLERANCE = 1e-6
+
+
+def validate_world(world: World, *, robot_radius: float = ROBOT_RADIUS) -> list[Problem]:
+    """Every geometric problem of ``world`` (empty when it is usable)."""
+    problems = [*_bounds_problems(world), *_wall_length_problems(world)]
+    goal_problems = _goal_problems(world)
+    problems += goal_problems + _wall_pair_problems(world)
+    problems += _start_problems(world, robot_radius)
+    if not problems:  # reachability only means something for sound geometry
+        reach = reachability(world, robot_radius=robot_radius)
+        problems += _reach_problems(reach, robot_radius)
+    return problems
+
+
+# --- simple checks -----------------------------------------------------------------------
+
+
+def _capped(problems: list[Problem]) -> list[Problem]:
+    if len(problems) <= MAX_PER_KIND:
+        return problems
+    extra = len(problems) - MAX_PER_KIND
+    last = problems[MAX_PER_KIND - 1]
+    return [
+        *problems[:MAX_PER_KIND],
+        Problem(last.location.split("[")[0], "no more of these", f"{extra} more like the above"),
+    ]
+
+
+def _fmt(point: Point | tuple[float, float]) -> str:
+    return f"[{point[0]:g}, {point[1]:g}]"
+
+
+def _bounds_problems(world: World) -> list[Problem]:
+    b = world.bounds
+    expected = f"a point inside the bounds (x {b.xmin:g}..{b.xmax:g}, y {b.ymin:g}..{b.ymax:g})"
+
+    def outside(p: Point | tuple[float, float]) -> bool:
+        return not (b.xmin <= p[0] <= b.xmax and b.ymin <= p[1] <= b.ymax)
+
+    named: list[tuple[str, Point | tuple[float, float]]] = []
+    for i, wall in enumerate(world.walls):
+        named += [(f"walls[{i}].start", wall.start), (f"walls[{i}].end", wall.end)]
+    named += [(f"goal[{i}]", p) for i, p in enumerate(world.goal)]
+    for j, region in enumerate(world.start_regions):
+        named += [(f"start_regions[{j}][{i}]", p) for i, p in enumerate(region)]
+    named += [(f"test_starts[{i}]", (p.x, p.y)) for i, p in enumerate(world.test_starts)]
+    return _capped([Problem(where, expected, _fmt(p)) for where, p in named if outside(p)])
+
+
+def _wall_length_problems(world: World) -> list[Problem]:
+    problems = []
+    for i, wall in enumerate(world.walls):
+        length = math.dist(wall.start, wall.end)
+        if length < MIN_WALL_LENGTH:
+            problems.append(
+                Problem(
+                    f"walls[{i}]", f"a wall at least {MIN_WALL_LENGTH:g} m long", f"{length:g} m"
+                )
+            )
+    return _capped(problems)
+
+
+def _polygon_problem(where: str, vertices: list[Point]) -> Problem | None:
+    polygon = shapely.Polygon(vertices)
+    if not polygon.is_valid:
+        reason = shapely.is_valid_reason(polygon)
+        return Problem(where, "a valid simple polygon", f"an invalid one ({reason})")
+    if polygon.area <= 1e-9:
+        return Problem(where, "a polygon with a positive area", f"area {polygon.area:g} m²")
+    return None
+
+
+def _goal_problems(world: World) -> list[Problem]:
+    problem = _polygon_problem("goal", world.goal)
+    if problem is not None:
+        return [problem]
+    # shrunk by the rounding tolerance, so a wall along the goal's edge counts as touching
+    core = shapely.Polygon(world.goal).buffer(-_TOUCH_TOLERANCE, join_style="mitre")
+    lines = wall_lines(world)
+    candidates = shapely.STRtree(lines).query(core, predicate="intersects")
+    problems = [
+        Problem(
+            f"walls[{i}]",
+            "no wall through the goal's interior (touching its edge is fine)",
+            "a wall crossing the goal",
+        )
+        for i in sorted(candidates.tolist())
+        if shapely.relate_pattern(lines[i], core, "T********")
+    ]
+    return _capped(problems)
+
+
+def wall_lines(world: World) -> np.ndarray:
+    """The walls as an array of shapely LineStrings."""
+    coords = np.array([[w.start, w.end] for w in world.walls], dtype=np.float64)
+    return shapely.linestrings(coords)
+
+
+def _near_end(point: shapely.Point, *lines: shapely.LineString) -> bool:
+    ends = [shapely.Point(c) for line in lines for c in line.coords]
+    return any(point.distance(end) <= _TOUCH_TOLERANCE for end in ends)
+
+
+def _wall_pair_problems(world: World) -> list[Problem]:
+    lines = wall_lines(world)
+    pairs = shapely.STRtree(lines).query(lines, predicate="intersects")
+    problems = []
+    for i, j in zip(pairs[0].tolist(), pairs[1].tolist(), strict=True):
+        if i >= j:
+            continue
+        relation = shapely.relate(lines[i], lines[j])
+        if relation[0] == "1":
+            problems.append(
+                Problem(
+                    f"walls[{i}]",
+                    "walls that do not overlap",
+                    f"it runs along walls[{j}] (merge or shorten them)",
+                )
+            )
+        elif relation[0] == "0":
+            crossing = shapely.intersection(lines[i], lines[j])
+            points = list(getattr(crossing, "geoms", [crossing]))
+            if all(_near_end(p, lines[i], lines[j]) for p in points):
+                continue  # an end point lying on the other wall, up to rounding
+            where = _fmt(points[0].coords[0])
+            problems.append(
+                Problem(
+                    f"walls[{i}]",
+                    "walls that meet only at their ends",
+                    f"it crosses walls[{j}] at {where} (split them where they cross)",
+                )
+            )
+    return _capped(problems)
+
+
+def _start_problems(world: World, robot_radius: float) -> list[Problem]:
+    lines = wall_lines(world)
+    tree = shapely.STRtree(lines)
+    problems = []
+    for j, vertices in enumerate(world.start_regions):
+        where = f"start_regions[{j}]"
+        problem = _polygon_problem(where, vertices)
+        if problem is None:
+            region = shapely.Polygon(vertices)
+            near = lines[tree.query(region.buffer(robot_radius))]
+            blocked = shapely.union_all(shapely.buffer(near, robot_radius, quad_segs=8))
+            if region.difference(blocked).area <= 1e-9:
+                problem = Problem(
+                    where,
+                    f"room for the robot (a point {robot_radius:g} m from every wall)",
+                    "none",
+                )
+        if problem is not None:
+            problems.append(problem)
+    goal = shapely.Polygon(world.goal)
+    for i, pose in enumerate(world.test_starts):
+        point = shapely.Point(pose.x, pose.y)
+        nearest = int(tree.nearest(point))
+        distance = float(point.distance(lines[nearest]))
+        if distance < robot_radius:
+            problems.append(
+                Problem(
+                    f"test_starts[{i}]",
+                    f"at least {robot_radius:g} m from every wall",
+                    f"{distance:.3g} m from walls[{nearest}]",
+                )
+            )
+        elif goal.is_valid and goal.contains(point):
+            problems.append(
+                Problem(f"test_starts[{i}]", "a start outside the goal", "a start inside it")
+            )
+    return _capped(problems)
+
+
+# --- reachability --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Reachability:
+    """Result of the flood fill from the goal over the cells the robot centre may occupy."""
+
+    cell_size: float
+    """Grid cell edge, m."""
+    reached: np.ndarray
+    """(ny, nx) bool: free cells connected to the goal (row = y)."""
+    region_free_cells: tuple[int, ...]
+    """Per start region: free cells inside it."""
+    region_reached_cells: tuple[int, ...]
+    """Per start region: of those, the ones connected to the goal."""
+    test_start_reached: tuple[bool, ...]
+    """Per test start: whether a connected cell is within one cell of it."""
+    goal_free_cells: int
+    """Free cells inside the goal."""
+
+    @property
+    def reachable(self) -> bool:
+        """The goal can be reached from some start region."""
+        return any(self.region_reached_cells)
+
+    @property
+    def reached_share(self) -> float:
+        """Share of all free start-region cells connected to the goal."""
+        total = sum(self.region_free_cells)
+        return sum(self.region_reached_cells) / total if total else 0.0
+
+
+class _Grid:
+    def __init__(self, world: World, robot_radius: float) -> None:
+        b = world.bounds
+        width, height = b.xmax - b.xmin, b.ymax - b.ymin
+        self.cell = max(robot_radius / 4.0, math.sqrt(width * height / MAX_GRID_CELLS))
+        self.nx = max(1, math.ceil(width / self.cell))
+        self.ny = max(1, math.ceil(height / self.cell))
+        while self.nx * self.ny > MAX_GRID_CELLS:  # ceil may push it over
+            self.cell *= 1.01
+            self.nx, self.ny = math.ceil(width / self.cell), math.ceil(height / self.cell)
+        self.x0, self.y0 = b.xmin, b.ymin
+        self.xs = self.x0 + (np.arange(self.nx) + 0.5) * self.cell
+        self.ys = self.y0 + (np.arange(self.ny) + 0.5) * self.cell
+
+    def window(self, lo: tuple[float, float], hi: tuple[float, float]) -> tuple[slice, slice]:
+        """Rows and columns whose centres may lie in the box ``lo..hi``."""
+        c0 = max(0, math.floor((lo[0] - self.x0) / self.cell - 0.5))
+        c1 = min(self.nx, math.ceil((hi[0] - self.x0) / self.cell + 0.5))
+        r0 = max(0, math.floor((lo[1] - self.y0) / self.cell - 0.5))
+        r1 = min(self.ny, math.ceil((hi[1] - self.y0) / self.cell + 0.5))
+        return slice(r0, max(r0, r1)), slice(c0, max(c0, c1))
+
+    def cell_of(self, x: float, y: float) -> tuple[int, int]:
+        col = min(self.nx - 1, max(0, int((x - self.x0) / self.cell)))
+        row = min(self.ny - 1, max(0, int((y - self.y0) / self.cell)))
+        return row, col
+
+    def inside(self, polygon: shapely.Polygon) -> np.ndarray:
+        """(ny, nx) bool: cells whose centre lies inside ``polygon``."""
+        mask = np.zeros((self.ny, self.nx), dtype=bool)
+        minx, miny, maxx, maxy = polygon.bounds
+        rows, cols = self.window((minx, miny), (maxx, maxy))
+        xx, yy = np.meshgrid(self.xs[cols], self.ys[rows])
+        shapely.prepare(polygon)
+        mask[rows, cols] = shapely.contains_xy(polygon, xx, yy)
+        return mask
+
+
+def _blocked(grid: _Grid, walls: np.ndarray, radius: float) -> np.ndarray:
+    """Cells whose centre is within ``radius`` of a wall; long walls go in short pieces."""
+    blocked = np.zeros((grid.ny, grid.nx), dtype=bool)
+    piece = 64 * grid.cell
+    for x0, y0, x1, y1 in walls:
+        count = max(1, math.ceil(math.hypot(x1 - x0, y1 - y0) / piece))
+        ts = np.linspace(0.0, 1.0, count + 1)
+        for a, b in itertools.pairwise(ts):
+            _mark_segment(
+                grid,
+                blocked,
+                (x0 + a * (x1 - x0), y0 + a * (y1 - y0)),
+                (x0 + b * (x1 - x0), y0 + b * (y1 - y0)),
+                radius,
+            )
+    return blocked
+
+
+def _mark_segment(
+    grid: _Grid, blocked: np.ndarray, p: tuple[float, float], q: tuple[float, float], radius: float
+) -> None:
+    rows, cols = grid.window(
+        (min(p[0], q[0]) - radius, min(p[1], q[1]) - radius),
+        (max(p[0], q[0]) + radius, max(p[1], q[1]) + radius),
+    )
+    px = grid.xs[cols][None, :] - p[0]
+    py = grid.ys[rows][:, None] - p[1]
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    length2 = dx * dx + dy * dy
+    t = np.clip((px * dx + py * dy) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+    blocked[rows, cols] |= (px - t * dx) ** 2 + (py - t * dy) ** 2 <= radius * radius
+
+
+@numba.njit(cache=True)
+def _flood_fill(free: np.ndarray, seeds: np.ndarray) -> np.ndarray:  # pragma: no cover - numba
+    """4-connected breadth-first fill of ``free`` cells from ``seeds``."""
+    ny, nx = free.shape
+    reached = np.zeros((ny, nx), dtype=np.bool_)
+    queue = np.empty(ny * nx, dtype=np.int64)
+    tail = 0
+    for r in range(ny):
+        for c in range(nx):
+            if seeds[r, c] and free[r, c]:
+                reached[r, c] = True
+                queue[tail] = r * nx + c
+                tail += 1
+    step_r = np.array([1, -1, 0, 0])
+    step_c = np.array([0, 0, 1, -1])
+    head = 0
+    while head < tail:
+        r = queue[head] // nx
+        c = queue[head] % nx
+        head += 1
+        for k in range(4):
+            rr, cc = r + step_r[k], c + step_c[k]
+            if 0 <= rr < ny and 0 <= cc < nx and free[rr, cc] and not reached[rr, cc]:
+                reached[rr, cc] = True
+                queue[tail] = rr * nx + cc
+                tail += 1
+    return reached
+
+
+def reachability(world: World, *, robot_radius: float = ROBOT_RADIUS) -> Reachability:
+    """Flood-fill from the goal over cells whose centre is > ``robot_radius`` from every wall.
+
+    The cell edge is ``robot_radius / 4`` unless the bounds would need more than
+    :data:`MAX_GRID_CELLS` cells; connectivity is 4-neighbour (conservative).
+    """
+    grid = _Grid(world, robot_radius)
+    walls = np.array([[*w.start, *w.end] for w in world.walls], dtype=np.float64)
+    free = ~_blocked(grid, walls, robot_radius)
+    goal = shapely.Polygon(world.goal)
+    seeds = grid.inside(goal)
+    if not seeds.any():  # goal smaller than a cell
+        point = goal.representative_point()
+        seeds[grid.cell_of(point.x, point.y)] = True
+    reached = _flood_fill(free, seeds)
+    free_counts, reached_counts = [], []
+    for vertices in world.start_regions:
+        region = grid.inside(shapely.Polygon(vertices)) & free
+        free_counts.append(int(region.sum()))
+        reached_counts.append(int((region & reached).sum()))
+    tests = []
+    for pose in world.test_starts:
+        row, col = grid.cell_of(pose.x, pose.y)
+        tests.append(bool(reached[max(0, row - 1) : row + 2, max(0, col - 1) : col + 2].any()))
+    return Reachability(
+        cell_size=grid.cell,
+        reached=reached,
+        region_free_cells=tuple(free_counts),
+        region_reached_cells=tuple(reached_counts),
+        test_start_reached=tuple(tests),
+        goal_free_cells=int((seeds & free).sum()),
+    )
+
+
+def _reach_problems(reach: Reachability, robot_radius: float) -> list[Problem]:
+    if reach.goal_free_cells == 0:
+        return [
+            Problem(
+                "goal",
+                "room for the robot disc inside the goal",
+                f"no point of it {robot_radius:g} m from every wall",
+            )
+        ]
+    problems = []
+    for j, (free, got) in enumerate(
+        zip(reach.region_free_cells, reach.region_reached_cells, strict=True)
+    ):
+        where = f"start_regions[{j}]"
+        if got == 0:
+            problems.append(
+                Problem(
+                    where,
+                    "a region from which the robot can reach the goal",
+                    "the goal unreachable from it",
+                )
+            )
+        elif free and (free - got) / free > MAX_CUT_OFF:
+            share = 100.0 * (free - got) / free
+            problems.append(
+                Problem(
+                    where,
+                    "every part the robot fits in connected to the goal",
+                    f"{share:.0f}% of it cut off",
+                )
+            )
+    for i, ok in enumerate(reach.test_start_reached):
+        if not ok:
+            problems.append(
+                Problem(
+                    f"test_starts[{i}]",
+                    "a start from which the goal can be reached",
+                    "the goal unreachable from it",
+                )
+            )
+    return _capped(problems)
