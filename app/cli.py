@@ -55,6 +55,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rlpr-lab: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `rlpr-lab world list | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

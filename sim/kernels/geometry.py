@@ -220,6 +220,8 @@ def visible_intervals(
         t_start, t_end = range_interval(ox, oy, max_range, ax0, ay0, ax1, ay1)
         if t_start >= t_end:
             continue
+        length = math.sqrt((ax1 - ax0) ** 2 + (ay1 - ay0) ** 2)
+        min_t = MIN_PIECE / length
         num_hidden = 0
         for kb in range(num_candidates):
             b = candidates[kb]
@@ -229,7 +231,8 @@ def visible_intervals(
                 ox, oy, ax0, ay0, ax1, ay1,
                 walls[b, 0], walls[b, 1], walls[b, 2], walls[b, 3], orient,
             )
-            if h1 > h0 and h1 > t_start and h0 < t_end:
+            # a sliver below MIN_PIECE (an occluder touching A from behind, rounded) hides nothing
+            if h1 - h0 > min_t and h1 > t_start and h0 < t_end:
                 # insertion sort by start: few intervals per wall
                 j = num_hidden
                 while j > 0 and scratch[j - 1, 0] > h0:
@@ -239,8 +242,6 @@ def visible_intervals(
                 scratch[j, 0] = h0
                 scratch[j, 1] = h1
                 num_hidden += 1
-        length = math.sqrt((ax1 - ax0) ** 2 + (ay1 - ay0) ** 2)
-        min_t = MIN_PIECE / length
         cursor = t_start
         for j in range(num_hidden + 1):
             if j < num_hidden:

@@ -28,7 +28,7 @@ def random_policy_steps(
             lines_seen += observe(pose, walls, landmarks, params, rng, buf)
             episodes += 1
             steps_in_episode = 0
-        action = rng.integers(0, params.num_actions)
+        action = int(rng.integers(0, params.num_actions))
         _, status = advance(pose, action, steps_in_episode, walls, goal, params, rng)
         steps_in_episode += 1
         if status == RUNNING:

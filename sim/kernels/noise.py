@@ -27,7 +27,7 @@ def max_holes_per_wall(walls: np.ndarray, rho: int, unit_length: float) -> int:
     if rho < 0 or walls.shape[0] == 0:
         return 1
     lengths = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1])
-    return int(math.ceil((rho + 1) * float(lengths.max()) / unit_length)) + 1
+    return math.ceil((rho + 1) * float(lengths.max()) / unit_length) + 1
 
 
 @njit(cache=True)
@@ -46,7 +46,7 @@ def draw_holes(
         w = indices[k]
         length = math.sqrt((walls[w, 2] - walls[w, 0]) ** 2 + (walls[w, 3] - walls[w, 1]) ** 2)
         per_unit = rng.integers(0, rho + 2)
-        n = int(math.floor(per_unit * length / unit_length + rng.random()))
+        n = math.floor(per_unit * length / unit_length + rng.random())
         n = min(n, capacity)
         half = 0.5 * hole_width / length
         for j in range(n):

@@ -8,7 +8,11 @@ import numpy as np
 from numba import njit
 
 from sim.config import BACK_UP, FORWARD, SPIN, TURN_LEFT, SimParams
-from sim.kernels.geometry import point_in_polygon, point_segment_distance2, segment_segment_distance2
+from sim.kernels.geometry import (
+    point_in_polygon,
+    point_segment_distance2,
+    segment_segment_distance2,
+)
 
 TWO_PI = 2.0 * math.pi
 

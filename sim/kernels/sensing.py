@@ -93,7 +93,7 @@ def landmark_scan(
     pose: np.ndarray, walls: np.ndarray, landmarks: np.ndarray, params: SimParams,
     rng: np.random.Generator, buf: SensorBuffers,
 ) -> None:
-    """The ``num_rays`` landmark scans, with sigma reliability (one uniform per ray if sigma < 1)."""
+    """The landmark scans, with sigma reliability (one uniform per ray if sigma < 1)."""
     n_near = buf.counts[0]
     for k in range(params.ray_angles.shape[0]):
         angle = pose[2] + params.ray_angles[k]

@@ -1,0 +1,191 @@
+"""``rlpr-lab train``: headless training with the paper's protocol."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from app.errors import UserError
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "train",
+        help="learn the navigation task headless (the paper's protocol)",
+        description="Train Watkins' Q(lambda) on RLPR observations: random starts, a greedy "
+        "test block every 100 episodes from the world's fixed test poses. Writes "
+        "DIR/policy.npz, DIR/config.json, DIR/curves.csv and DIR/curves.png.",
+    )
+    add_world_and_noise_arguments(p)
+    p.add_argument("--episodes", type=int, default=40_000, help="training episodes (default 40000)")
+    p.add_argument("--grlpr", action="store_true", help="GRLPR tile coding over the landmarks")
+    p.add_argument("--variant", choices=["eq1", "split"], default="eq1",
+                   help="RLPR regions: Eq. (1) or the split variant of Fig. 2(c) (default eq1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
+    p.add_argument("--epsilon", type=float, help="exploration rate (default 0.15)")
+    p.add_argument("--alpha", type=float, help="step size (default 0.05)")
+    p.add_argument("--gamma", type=float, help="discount (default 0.98)")
+    p.add_argument("--lam", type=float, help="trace decay lambda (default 0.9)")
+    p.add_argument("--accumulating", action="store_true", help="accumulating traces")
+    p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                   help="save DIR/checkpoints/policy-<episodes>.npz every N episodes")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in DIR from its latest checkpoint")
+    p.add_argument("--init-from", type=Path, metavar="FILE",
+                   help="a transferred policy (rlpr-lab transfer) that initialises unseen "
+                   "observations")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def add_world_and_noise_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--world", default="office", help="world name or JSON file (default office)")
+    noise = p.add_mutually_exclusive_group()
+    noise.add_argument("--perfect-lines", action="store_true",
+                       help="perfect line detection (the default)")
+    noise.add_argument("--rho", type=int, metavar="R", help="line detection noise level rho")
+    p.add_argument("--prolong", type=float, metavar="M", default=0.0,
+                   help="prolong each detected line by M metres at both ends (paper: a few cm)")
+    p.add_argument("--sigma", type=float, default=1.0, metavar="S",
+                   help="landmark reliability: each scan is right with probability S (default 1)")
+    p.add_argument("--escape-actions", action="store_true",
+                   help="add the spin and back-up escape actions of Section 5.3")
+
+
+def load_world_arg(name: str):
+    from sim.loading import WorldError, load_world
+
+    try:
+        return load_world(name)
+    except WorldError as error:
+        raise UserError(str(error) or f"cannot load world {name!r}") from None
+
+
+def sim_config_from_args(args: argparse.Namespace):
+    from sim.config import SimConfig
+
+    try:
+        return SimConfig(rho=args.rho, prolongation=args.prolong, sigma=args.sigma,
+                         escape_actions=args.escape_actions)
+    except ValidationError as error:
+        raise UserError(_first_problem(error)) from None
+
+
+def _first_problem(error: ValidationError) -> str:
+    problem = error.errors()[0]
+    names = {"rho": "--rho", "prolongation": "--prolong", "sigma": "--sigma"}
+    where = ".".join(str(p) for p in problem["loc"])
+    return f"{names.get(where, where)}: {problem['msg']} (got {problem.get('input')!r})"
+
+
+def _train_config(args: argparse.Namespace):
+    from rlpr.qlambda import LearnConfig
+    from rlpr.training import TrainConfig
+
+    learn = {k: v for k, v in (("epsilon", args.epsilon), ("alpha", args.alpha),
+                               ("gamma", args.gamma), ("lam", args.lam)) if v is not None}
+    try:
+        return TrainConfig(
+            episodes=args.episodes, seed=args.seed, variant=args.variant,
+            sim=sim_config_from_args(args),
+            learn=LearnConfig(grlpr=args.grlpr, accumulating=args.accumulating, **learn),
+        )
+    except ValidationError as error:
+        raise UserError("--" + _first_problem(error).lstrip("-")) from None
+
+
+def _apply_init(state: Any, path: Path) -> None:
+    from rlpr.regions import num_bits
+    from rlpr.transfer import load_transferred
+
+    try:
+        transferred, _ = load_transferred(path)
+    except (ValueError, OSError) as error:
+        raise UserError(str(error)) from None
+    expected = 1 << num_bits(state.config.variant)
+    if transferred.q.shape != (expected, state.config.sim.num_actions):
+        raise UserError(f"{path}: a policy for {transferred.q.shape[0]} psi_r codes and "
+                        f"{transferred.q.shape[1]} actions; this run needs {expected} and "
+                        f"{state.config.sim.num_actions} (check --variant)")
+    if state.config.learn.grlpr:
+        state.table.coarse[:] = transferred.q  # Q = fine (0) + coarse = Q'(o', a)
+    else:
+        state.table.init[:] = transferred.q
+
+
+def run(args: argparse.Namespace) -> int:
+    from rlpr import runs
+    from rlpr.training import new_state, run_training, summary
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes: expected a positive number, got {args.episodes}")
+    world = load_world_arg(args.world)
+    config = _train_config(args)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} exists and is not a folder")
+    state = new_state(config, world)
+    if args.resume:
+        checkpoint = runs.latest_checkpoint(out)
+        if checkpoint is None:
+            raise UserError(f"--resume: no checkpoint in {out / 'checkpoints'}")
+        try:
+            runs.restore_state(state, checkpoint, out / "curves.csv")
+        except ValueError as error:
+            raise UserError(str(error)) from None
+    if args.init_from is not None:
+        _apply_init(state, args.init_from)
+    out.mkdir(parents=True, exist_ok=True)
+    runs.write_config(out, state)
+    progress = _progress(args, config.episodes, state.episodes_done)
+
+    def on_block(state: Any, block: Any) -> None:
+        if progress is not None:
+            progress.update(block.episode - progress.n)
+            progress.set_postfix(success=f"{block.success_rate:.2f}",
+                                 collisions=f"{block.collision_rate:.2f}", refresh=False)
+        if args.checkpoint_every and block.episode % args.checkpoint_every == 0:
+            runs.save_checkpoint(out, state)
+
+    try:
+        run_training(state, on_block=on_block)
+    finally:
+        if progress is not None:
+            progress.close()
+    from rlpr.policy import save_policy
+
+    save_policy(out / "policy.npz", state.table, runs.policy_meta(state))
+    runs.write_curves(out, state)
+    title = f"{world.name}, {'GRLPR' if config.learn.grlpr else 'tabular'}, {config.variant}, " \
+            f"{'perfect lines' if config.sim.rho is None else f'rho = {config.sim.rho}'}, " \
+            f"sigma = {config.sim.sigma:g}, seed {config.seed}"
+    runs.plot_curves(state.curve, out / "curves.png", title)
+    result = summary(state)
+    result["out"] = str(out)
+    atomic = (json.dumps(result, indent=2) + "\n").encode()
+    from rlpr.policy import atomic_write_bytes
+
+    atomic_write_bytes(out / "summary.json", atomic)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"success {result['final_success_rate']:.1%}, collisions "
+              f"{result['final_collision_rate']:.1%} (mean of the last 10 test blocks); "
+              f"{result['episodes']} episodes in {result['seconds']:.1f} s; wrote {out}")
+    return 0
+
+
+def _progress(args: argparse.Namespace, total: int, done: int) -> Any:
+    if args.quiet:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, unit="ep", desc="training", file=sys.stderr,
+                dynamic_ncols=True, smoothing=0.1)

@@ -1,0 +1,162 @@
+"""Whole episodes in compiled code: simulator, RLPR observation and Q(lambda) in one loop.
+
+Random draws come from one Generator in a fixed order, mirrored by the plain-Python twin in
+``rlpr/reference_learner.py``: at a reset the start pose, the episode's holes (if drawn per
+episode) and the first observation, then the first action; at every step the motion, the
+next observation (if the episode goes on), then the next action.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from rlpr.kernels import rlpr_code
+from rlpr.qlambda import (
+    LearnParams,
+    Traces,
+    apply_td,
+    decay_traces,
+    epsilon_greedy,
+    greedy,
+    is_greedy,
+    mark_trace,
+    q_values,
+    td_error,
+)
+from rlpr.qtable import EMPTY, QTable, find, find_or_insert
+from sim.arrays import WorldArrays
+from sim.config import RUNNING, TIMEOUT, SimParams
+from sim.kernels.robot import random_start
+from sim.kernels.sensing import SensorBuffers, advance, draw_episode_holes, observe
+
+
+class ReprParams(NamedTuple):
+    """How the observation psi is formed (see rlpr/regions.py)."""
+
+    split: bool  # the variant of Fig. 2(c) instead of Eq. (1)
+    box_half_size: float
+    near_depth: float
+
+
+class EpisodeStats(NamedTuple):
+    status: np.ndarray  # (n,) int64 final status of each episode
+    steps: np.ndarray  # (n,) int64
+    reward: np.ndarray  # (n,) float64 undiscounted return
+
+
+def new_stats(n: int) -> EpisodeStats:
+    return EpisodeStats(np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.float64))
+
+
+@njit(cache=True)
+def sense_key(pose: np.ndarray, world: WorldArrays, params: SimParams, rp: ReprParams,
+              rng: np.random.Generator, buf: SensorBuffers, key: np.ndarray) -> int:
+    """Observe at ``pose`` and write psi = (c1..c7, psi_r) into ``key``; returns psi_r."""
+    n_lines = observe(pose, world.walls, world.landmarks, params, rng, buf)
+    code = rlpr_code(buf.lines, n_lines, rp.split, rp.box_half_size, rp.near_depth)
+    num_rays = buf.landmarks.shape[0]
+    for k in range(num_rays):
+        key[k] = buf.landmarks[k]
+    key[num_rays] = code
+    return int(code)
+
+
+@njit(cache=True)
+def _start(pose: np.ndarray, episode: int, starts: np.ndarray, world: WorldArrays,
+           params: SimParams, rng: np.random.Generator, buf: SensorBuffers) -> None:
+    if starts.shape[0] > 0:
+        pose[:] = starts[episode % starts.shape[0]]
+    else:
+        random_start(rng, world.walls, world.start_vertices, world.start_offsets,
+                     world.start_cdf, params.robot_radius + params.start_clearance, pose)
+    draw_episode_holes(world.walls, params, rng, buf)
+
+
+@njit(cache=True)
+def learn_episodes(
+    world: WorldArrays, params: SimParams, rp: ReprParams, lp: LearnParams,
+    rng: np.random.Generator, buf: SensorBuffers, table: QTable, traces: Traces,
+    starts: np.ndarray, stats: EpisodeStats,
+) -> int:
+    """Train for ``stats.status.shape[0]`` episodes; returns the steps (0: the table filled).
+
+    ``starts`` (k, 3) gives fixed start poses (cycled); empty means random starts.
+    """
+    num_actions = table.values.shape[1]
+    key = np.zeros(table.keys.shape[1], np.int32)
+    q = np.zeros(num_actions)
+    q_next = np.zeros(num_actions)
+    pose = np.zeros(3)
+    total = 0
+    for episode in range(stats.status.shape[0]):
+        _start(pose, episode, starts, world, params, rng, buf)
+        code = sense_key(pose, world, params, rp, rng, buf, key)
+        row = find_or_insert(table, key)
+        if row == EMPTY:
+            return 0
+        q_values(table, row, code, lp.grlpr, q)
+        action = epsilon_greedy(q, lp.epsilon, rng)
+        traces.length[0] = 0
+        steps, ret, status = 0, 0.0, RUNNING
+        while True:
+            reward, status = advance(pose, action, steps, world.walls, world.goal, params, rng)
+            steps += 1
+            ret += reward
+            terminal = status != RUNNING and status != TIMEOUT
+            next_row, next_code, next_action = EMPTY, 0, 0
+            if not terminal:
+                next_code = sense_key(pose, world, params, rp, rng, buf, key)
+                next_row = find_or_insert(table, key)
+                if next_row == EMPTY:
+                    return 0
+                q_values(table, next_row, next_code, lp.grlpr, q_next)
+                if status == RUNNING:
+                    next_action = epsilon_greedy(q_next, lp.epsilon, rng)
+            q_values(table, row, code, lp.grlpr, q)
+            delta = td_error(reward, q[action], q_next, terminal, lp.gamma)
+            mark_trace(traces, row, code, action, lp.accumulating)
+            apply_td(table, traces, delta, lp)
+            if status != RUNNING:
+                break
+            if is_greedy(q_next, next_action):
+                decay_traces(traces, lp.gamma * lp.lam, lp.trace_cutoff)
+            else:
+                traces.length[0] = 0  # Watkins: cut the traces after an exploratory action
+            row, code, action = next_row, next_code, next_action
+        stats.status[episode] = status
+        stats.steps[episode] = steps
+        stats.reward[episode] = ret
+        total += steps
+    return total
+
+
+@njit(cache=True)
+def greedy_episodes(
+    world: WorldArrays, params: SimParams, rp: ReprParams, grlpr: bool,
+    rng: np.random.Generator, buf: SensorBuffers, table: QTable,
+    starts: np.ndarray, stats: EpisodeStats,
+) -> int:
+    """Test runs: greedy, no learning, the table unchanged (unseen observations read ``init``)."""
+    num_actions = table.values.shape[1]
+    key = np.zeros(table.keys.shape[1], np.int32)
+    q = np.zeros(num_actions)
+    pose = np.zeros(3)
+    total = 0
+    for episode in range(stats.status.shape[0]):
+        _start(pose, episode, starts, world, params, rng, buf)
+        steps, ret, status = 0, 0.0, RUNNING
+        while status == RUNNING:
+            code = sense_key(pose, world, params, rp, rng, buf, key)
+            q_values(table, find(table, key), code, grlpr, q)
+            action = greedy(q, rng)
+            reward, status = advance(pose, action, steps, world.walls, world.goal, params, rng)
+            steps += 1
+            ret += reward
+        stats.status[episode] = status
+        stats.steps[episode] = steps
+        stats.reward[episode] = ret
+        total += steps
+    return total

@@ -1,0 +1,135 @@
+"""Learned policies on disk: ``policy.npz``, numpy arrays only, loaded without pickle.
+
+Keys (see docs/architecture.md): ``format``, ``meta`` (a JSON string), ``obs_landmarks``
+(n, num_rays) int32, ``obs_rlpr`` (n,) int32, ``q`` (n, A) float64 (tabular values or
+GRLPR's fine tiling), ``coarse`` (2**bits, A) float64 (GRLPR's coarse tiling; zeros for a
+tabular policy).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rlpr.qtable import QTable, table_from_rows
+
+POLICY_FORMAT = "rlpr-lab-policy/1"
+MAX_POLICY_BYTES = 256 * 1024 * 1024
+
+
+@dataclass
+class Policy:
+    table: QTable
+    meta: dict[str, Any]
+
+    @property
+    def grlpr(self) -> bool:
+        return bool(self.meta.get("grlpr", False))
+
+    @property
+    def variant(self) -> str:
+        return str(self.meta.get("variant", "eq1"))
+
+    @property
+    def num_rays(self) -> int:
+        return int(self.table.keys.shape[1] - 1)
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(landmark vectors, psi_r codes, Q-values) of the visited observations."""
+        n = self.table.num_rows
+        keys = self.table.keys[:n]
+        return keys[:, :-1], keys[:, -1].astype(np.int64), self.table.values[:n]
+
+    def effective_q(self) -> np.ndarray:
+        """Q(o, a) of every visited observation (fine + coarse for GRLPR)."""
+        _, codes, q = self.rows()
+        return q + self.table.coarse[codes] if self.grlpr else q.copy()
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write via a temporary file in the same folder, fsync, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def policy_bytes(table: QTable, meta: dict[str, Any]) -> bytes:
+    import io
+
+    n = table.num_rows
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer,
+        format=np.array(POLICY_FORMAT),
+        meta=np.array(json.dumps(meta, sort_keys=True)),
+        obs_landmarks=table.keys[:n, :-1].astype(np.int32),
+        obs_rlpr=table.keys[:n, -1].astype(np.int32),
+        q=table.values[:n],
+        coarse=table.coarse,
+    )
+    return buffer.getvalue()
+
+
+def save_policy(path: Path, table: QTable, meta: dict[str, Any]) -> None:
+    atomic_write_bytes(Path(path), policy_bytes(table, meta))
+
+
+def _array(data: Any, key: str, source: str) -> np.ndarray:
+    if key not in data.files:
+        raise ValueError(f"{source}: missing array {key!r}; is this an rlpr-lab policy file?")
+    return data[key]
+
+
+def load_policy(path: Path) -> Policy:
+    """Load and check a policy file; raises ValueError naming what is wrong."""
+    source = str(path)
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{source}: no such file")
+    if path.stat().st_size > MAX_POLICY_BYTES:
+        raise ValueError(f"{source}: larger than {MAX_POLICY_BYTES // 2**20} MiB")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            fmt = str(_array(data, "format", source))
+            if fmt != POLICY_FORMAT:
+                raise ValueError(f"{source}: format: expected {POLICY_FORMAT!r}, found {fmt!r}")
+            meta = json.loads(str(_array(data, "meta", source)))
+            landmarks = _array(data, "obs_landmarks", source)
+            codes = _array(data, "obs_rlpr", source)
+            q = _array(data, "q", source)
+            coarse = _array(data, "coarse", source)
+    except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as error:
+        raise ValueError(f"{source}: not a readable policy file ({error})") from None
+    return Policy(_table_from_arrays(landmarks, codes, q, coarse, source), meta)
+
+
+def _table_from_arrays(landmarks: np.ndarray, codes: np.ndarray, q: np.ndarray,
+                       coarse: np.ndarray, source: str) -> QTable:
+    if landmarks.ndim != 2 or codes.shape != (landmarks.shape[0],):
+        raise ValueError(f"{source}: obs_landmarks (n, rays) and obs_rlpr (n,) do not match")
+    if q.ndim != 2 or q.shape[0] != landmarks.shape[0] or coarse.ndim != 2:
+        raise ValueError(f"{source}: q must be (n, actions) and coarse (codes, actions)")
+    if q.shape[1] != coarse.shape[1] or not 3 <= q.shape[1] <= 5:
+        raise ValueError(f"{source}: expected 3 to 5 actions, found {q.shape[1]}")
+    if not (np.isfinite(q).all() and np.isfinite(coarse).all()):
+        raise ValueError(f"{source}: Q-values must be finite")
+    if codes.size and (codes.min() < 0 or codes.max() >= coarse.shape[0]):
+        raise ValueError(f"{source}: obs_rlpr codes outside 0..{coarse.shape[0] - 1}")
+    keys = np.concatenate([landmarks.astype(np.int32), codes.astype(np.int32)[:, None]], 1)
+    return table_from_rows(keys, q.astype(np.float64), coarse.astype(np.float64))

@@ -1,0 +1,132 @@
+"""A training run on disk: its config, policy, curves, checkpoints, and resuming from them.
+
+``DIR/config.json``    the TrainConfig and the world name
+``DIR/policy.npz``     the final policy (rlpr/policy.py)
+``DIR/curves.csv``     one row per test block
+``DIR/curves.png``     the learning curves
+``DIR/checkpoints/policy-<episodes>.npz``  policies during training; their ``meta`` holds the
+                       Generator states, so resuming gives the same numbers as an
+                       uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rlpr.policy import atomic_write_bytes, load_policy, save_policy
+from rlpr.training import TestBlock, TrainConfig, TrainState, curve_rows
+
+CURVE_FIELDS = [f.name for f in fields(TestBlock)]
+
+
+def policy_meta(state: TrainState) -> dict[str, Any]:
+    c = state.config
+    return {
+        "world": state.world.name,
+        "variant": c.variant,
+        "grlpr": c.learn.grlpr,
+        "num_actions": c.sim.num_actions,
+        "episodes": state.episodes_done,
+        "steps": state.steps_done,
+        "seconds": state.seconds,
+        "train_config": c.model_dump(mode="json"),
+        "rng_state": state.rng.bit_generator.state,
+        "test_rng_state": state.test_rng.bit_generator.state,
+    }
+
+
+def write_config(out: Path, state: TrainState) -> None:
+    data = {"world": state.world.name, "train": state.config.model_dump(mode="json")}
+    atomic_write_bytes(out / "config.json", (json.dumps(data, indent=2) + "\n").encode())
+
+
+def write_curves(out: Path, state: TrainState) -> None:
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=CURVE_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(curve_rows(state))
+    atomic_write_bytes(out / "curves.csv", text.getvalue().encode())
+
+
+def read_curves(path: Path) -> list[TestBlock]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    blocks = []
+    for row in rows:
+        values: dict[str, Any] = {
+            k: (int(float(row[k])) if k in ("episode", "observations") else float(row[k]))
+            for k in CURVE_FIELDS
+        }
+        blocks.append(TestBlock(**values))
+    return blocks
+
+
+def save_checkpoint(out: Path, state: TrainState) -> Path:
+    path = out / "checkpoints" / f"policy-{state.episodes_done:07d}.npz"
+    save_policy(path, state.table, policy_meta(state))
+    write_curves(out, state)
+    return path
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    found = sorted((out / "checkpoints").glob("policy-*.npz"))
+    return found[-1] if found else None
+
+
+def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> TrainState:
+    """Continue ``state`` (a fresh run of the same config) from a checkpoint."""
+    policy = load_policy(checkpoint)
+    meta = policy.meta
+    if "rng_state" not in meta:
+        raise ValueError(f"{checkpoint}: not a training checkpoint (no Generator state)")
+    saved = TrainConfig.model_validate(meta["train_config"])
+    if saved.model_copy(update={"episodes": state.config.episodes}) != state.config:
+        raise ValueError(f"{checkpoint}: was trained with another configuration than this run")
+    state.table = policy.table
+    state.rng.bit_generator.state = meta["rng_state"]
+    state.test_rng.bit_generator.state = meta["test_rng_state"]
+    state.episodes_done = int(meta["episodes"])
+    state.steps_done = int(meta["steps"])
+    state.seconds = float(meta["seconds"])
+    if curves is not None and curves.is_file():
+        state.curve = [b for b in read_curves(curves) if b.episode <= state.episodes_done]
+    return state
+
+
+def plot_curves(curves: list[TestBlock], out: Path, title: str = "") -> None:
+    """Success and collision rates of the test blocks over training episodes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    episodes = np.array([b.episode for b in curves])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
+    for ax, key, label in ((axes[0], "success_rate", "test success"),
+                           (axes[1], "collision_rate", "test collisions")):
+        values = np.array([getattr(b, key) for b in curves])
+        ax.plot(episodes, values, color="0.75", lw=0.8, label="per test block")
+        window = min(10, len(values))
+        if window > 1:
+            smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+            ax.plot(episodes[window - 1:], smooth, color="C0" if key == "success_rate" else "C3",
+                    lw=1.8, label=f"mean of {window} blocks")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("training episodes")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="center right", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=out.suffix.lstrip(".") or "png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(out, buffer.getvalue())

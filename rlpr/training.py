@@ -1,0 +1,183 @@
+"""The paper's training protocol (Section 4.1).
+
+Training episodes start at random collision-free poses of the start regions. After every
+``test_every`` (100) episodes a test block runs from the world's fixed test start poses,
+greedy and without learning; it records success, collision and timeout rates and the mean
+steps. Test blocks draw from their own Generator, so testing never changes the training run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from rlpr.episodes import ReprParams, greedy_episodes, learn_episodes, new_stats
+from rlpr.qlambda import LearnConfig, new_traces
+from rlpr.qtable import QTable, ensure_room, new_table
+from rlpr.regions import RegionConfig, num_bits
+from sim.arrays import world_arrays
+from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
+from sim.kernels.sensing import make_buffers
+from sim.world import World
+
+Variant = Literal["eq1", "split"]
+
+
+class TrainConfig(BaseModel):
+    """One training run."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    episodes: int = Field(40_000, ge=1, le=10_000_000, description="[paper] Training episodes.")
+    test_every: int = Field(100, ge=1, description="[paper] Training episodes between test blocks.")
+    seed: int = Field(0, ge=0, description="Seed of every Generator of the run.")
+    variant: Variant = Field("eq1", description="[paper] RLPR variant: Eq. (1) or the split regions of Fig. 2(c).")
+    near_depth: float = Field(0.5, gt=0, le=5, description="[choice] Depth of the near regions R9..R13 beyond the robot's box, m.")
+    sim: SimConfig = Field(default_factory=SimConfig)
+    learn: LearnConfig = Field(default_factory=LearnConfig)
+
+
+@dataclass
+class TestBlock:
+    """One row of the learning curve."""
+
+    episode: int  # training episodes done before this test block
+    success_rate: float
+    collision_rate: float
+    timeout_rate: float
+    mean_steps: float
+    train_success_rate: float  # over the training episodes since the last block
+    observations: int  # rows of the Q table
+    seconds: float  # wall time since the start of training
+
+
+@dataclass
+class TrainState:
+    """Everything a run carries between blocks; the web app drives one of these too."""
+
+    config: TrainConfig
+    world: World
+    table: QTable
+    rng: np.random.Generator
+    test_rng: np.random.Generator
+    episodes_done: int = 0
+    steps_done: int = 0
+    curve: list[TestBlock] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def repr_params(config: TrainConfig) -> ReprParams:
+    regions = RegionConfig(box_half_size=config.sim.robot_radius, near_depth=config.near_depth,
+                           outer_extent=config.sim.line_range)
+    return ReprParams(config.variant == "split", regions.box_half_size, regions.near_depth)
+
+
+def test_starts(world: World, seed: int, count: int = 24) -> np.ndarray:
+    """The world's fixed test poses, or ``count`` seeded random starts if it has none."""
+    arrays = world_arrays(world)
+    if arrays.test_starts.shape[0]:
+        return arrays.test_starts
+    from sim.kernels.robot import random_start
+
+    rng = np.random.default_rng([seed, 2])
+    poses = np.zeros((count, 3))
+    for i in range(count):
+        random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
+                     arrays.start_cdf, 0.5, poses[i])
+    return poses
+
+
+def new_state(config: TrainConfig, world: World, table: QTable | None = None) -> TrainState:
+    if table is None:
+        table = new_table(config.sim.num_rays + 1, config.sim.num_actions,
+                          1 << num_bits(config.variant))
+    return TrainState(config, world, table, np.random.default_rng(config.seed),
+                      np.random.default_rng([config.seed, 1]))
+
+
+class _Runner:
+    """The compiled pieces bound to one world and config (built once per run)."""
+
+    def __init__(self, state: TrainState) -> None:
+        c = state.config
+        self.arrays = world_arrays(state.world)
+        self.params = c.sim.kernel_params()
+        self.rp = repr_params(c)
+        self.lp = c.learn.kernel_params()
+        self.buf = make_buffers(self.arrays, self.params)
+        self.traces = new_traces(c.learn.max_traces)
+        self.tests = test_starts(state.world, c.seed)
+        self.no_starts = np.zeros((0, 3))
+
+    def learn(self, state: TrainState, episodes: int) -> np.ndarray:
+        stats = new_stats(episodes)
+        # room for every observation this chunk could possibly add, so it never fills
+        state.table = ensure_room(state.table, episodes * (self.params.step_limit + 1))
+        state.steps_done += learn_episodes(self.arrays, self.params, self.rp, self.lp, state.rng,
+                                           self.buf, state.table, self.traces, self.no_starts,
+                                           stats)
+        return stats.status
+
+    def test(self, state: TrainState) -> tuple[np.ndarray, np.ndarray]:
+        stats = new_stats(self.tests.shape[0])
+        greedy_episodes(self.arrays, self.params, self.rp, state.config.learn.grlpr,
+                        state.test_rng, self.buf, state.table, self.tests, stats)
+        return stats.status, stats.steps
+
+
+def run_training(
+    state: TrainState, episodes: int | None = None,
+    on_block: Callable[[TrainState, TestBlock], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> TrainState:
+    """Train ``episodes`` more episodes (default: up to ``config.episodes``) with test blocks."""
+    c = state.config
+    target = c.episodes if episodes is None else state.episodes_done + episodes
+    runner = _Runner(state)
+    start = time.perf_counter() - state.seconds
+    while state.episodes_done < target:
+        if should_stop is not None and should_stop():
+            break
+        n = min(c.test_every, target - state.episodes_done)
+        train_status = runner.learn(state, n)
+        state.episodes_done += n
+        status, steps = runner.test(state)
+        state.seconds = time.perf_counter() - start
+        block = TestBlock(
+            episode=state.episodes_done,
+            success_rate=float(np.mean(status == GOAL)),
+            collision_rate=float(np.mean(status == COLLISION)),
+            timeout_rate=float(np.mean(status == TIMEOUT)),
+            mean_steps=float(np.mean(steps)),
+            train_success_rate=float(np.mean(train_status == GOAL)),
+            observations=state.table.num_rows,
+            seconds=state.seconds,
+        )
+        state.curve.append(block)
+        if on_block is not None:
+            on_block(state, block)
+    return state
+
+
+def summary(state: TrainState, last_blocks: int = 10) -> dict[str, Any]:
+    """The headline numbers: means over the last ``last_blocks`` test blocks."""
+    tail = state.curve[-last_blocks:]
+    return {
+        "final_success_rate": float(np.mean([b.success_rate for b in tail])) if tail else 0.0,
+        "final_collision_rate": float(np.mean([b.collision_rate for b in tail])) if tail else 0.0,
+        "final_timeout_rate": float(np.mean([b.timeout_rate for b in tail])) if tail else 0.0,
+        "episodes": state.episodes_done,
+        "steps": state.steps_done,
+        "observations": state.table.num_rows,
+        "seconds": round(state.seconds, 3),
+        "steps_per_s": round(state.steps_done / state.seconds, 1) if state.seconds else 0.0,
+    }
+
+
+def curve_rows(state: TrainState) -> list[dict[str, Any]]:
+    return [asdict(b) for b in state.curve]
