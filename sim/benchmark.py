@@ -1,0 +1,147 @@
+"""Speed of the simulator, measured the way the trainer runs it (``rlpr-lab bench``).
+
+Each measurement is a plain function ``(BenchSettings) -> float`` (steps per second), so the
+command can keep a registry of them and other packages can add their own. The compiled
+figures run :func:`sim.kernels.loop.random_policy_steps` (random actions, sensing included)
+after a warm-up call, so compilation and cache loading are not timed; each figure is the
+median of ``repeats`` runs. The process is pinned to one CPU while measuring
+(:func:`one_core`).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.arrays import WorldArrays, world_arrays
+from sim.config import SimConfig
+from sim.kernels.loop import random_policy_steps
+from sim.kernels.sensing import make_buffers
+from sim.loading import load_world
+from sim.reference import reference_random_policy_steps
+
+PERFECT = SimConfig()
+NOISY = SimConfig(rho=20, noise_redraw="step")
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """How long to measure. ``steps`` is the compiled loop's length; the slower
+    implementations run a fixed fraction of it (at least a minimum)."""
+
+    world: str = "office"
+    steps: int = 2_000_000
+    repeats: int = 3
+    seed: int = 0
+
+    def scaled(self, fraction: float, minimum: int) -> int:
+        return max(minimum, int(self.steps * fraction))
+
+
+def _median_rate(run: Callable[[int], object], steps: int, repeats: int) -> float:
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run(steps)
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def _arrays(settings: BenchSettings) -> WorldArrays:
+    return world_arrays(load_world(settings.world))
+
+
+def compiled_steps_per_s(settings: BenchSettings, config: SimConfig, steps: int) -> float:
+    """Steps per second of the compiled random-policy loop (after a warm-up call)."""
+    a = _arrays(settings)
+    params = config.kernel_params()
+    buffers = make_buffers(a, params)
+    rng = np.random.default_rng(settings.seed)
+
+    def run(num_steps: int) -> object:
+        return random_policy_steps(a.walls, a.landmarks, a.goal, a.start_vertices,
+                                   a.start_offsets, a.start_cdf, params, rng, buffers, num_steps)
+
+    run(1000)  # compile or load the cache, touch the buffers
+    return _median_rate(run, steps, settings.repeats)
+
+
+def sim_steps_per_s(settings: BenchSettings) -> float:
+    """Compiled loop, perfect line detection."""
+    return compiled_steps_per_s(settings, PERFECT, settings.steps)
+
+
+def sim_noisy_steps_per_s(settings: BenchSettings) -> float:
+    """Compiled loop, rho = 20 holes drawn anew at every step."""
+    return compiled_steps_per_s(settings, NOISY, settings.scaled(0.25, 1000))
+
+
+def reference_steps_per_s(settings: BenchSettings) -> float:
+    """The shapely twin of the compiled loop, perfect line detection (fewer steps)."""
+    a = _arrays(settings)
+    rng = np.random.default_rng(settings.seed)
+
+    def run(num_steps: int) -> object:
+        return reference_random_policy_steps(a, PERFECT, rng, num_steps)
+
+    run(20)
+    return _median_rate(run, settings.scaled(0.0005, 200), settings.repeats)
+
+
+def env_steps_per_s(settings: BenchSettings) -> float:
+    """The Gymnasium API from Python (one ``step`` call per step, resets included)."""
+    from sim.env import RLPRNavEnv
+
+    env = RLPRNavEnv(settings.world, PERFECT)
+    actions = np.random.default_rng(settings.seed).integers(0, env.config.num_actions, 1 << 16)
+    env.reset(seed=settings.seed)
+
+    def run(num_steps: int) -> object:
+        for k in range(num_steps):
+            _, _, terminated, truncated, _ = env.step(actions[k & 0xFFFF])
+            if terminated or truncated:
+                env.reset()
+        return None
+
+    run(100)
+    return _median_rate(run, settings.scaled(0.01, 500), settings.repeats)
+
+
+def reference_ratio(results: dict[str, float]) -> float:
+    """How many times faster the compiled loop is than its shapely twin, in this run."""
+    return results["sim_steps_per_s"] / results["reference_steps_per_s"]
+
+
+def machine() -> dict[str, object]:
+    import numba
+
+    return {
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+    }
+
+
+@contextmanager
+def one_core() -> Iterator[None]:
+    """Pin this process to one CPU (where the OS allows it), restoring the mask afterwards."""
+    getter = getattr(os, "sched_getaffinity", None)
+    setter = getattr(os, "sched_setaffinity", None)
+    if getter is None or setter is None:
+        yield
+        return
+    previous = getter(0)
+    setter(0, {max(previous)})
+    try:
+        yield
+    finally:
+        setter(0, previous)
