@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from rlpr.qtable import QTable, table_from_rows
+from rlpr.regions import num_bits
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
 MAX_POLICY_BYTES = 256 * 1024 * 1024
@@ -59,6 +60,9 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -93,7 +97,10 @@ def save_policy(path: Path, table: QTable, meta: dict[str, Any]) -> None:
 def _array(data: Any, key: str, source: str) -> np.ndarray:
     if key not in data.files:
         raise ValueError(f"{source}: missing array {key!r}; is this an rlpr-lab policy file?")
-    return data[key]
+    try:
+        return data[key]
+    except ValueError as error:  # e.g. an object array, which only pickle could load
+        raise ValueError(f"{source}: array {key!r}: {error}") from None
 
 
 def load_policy(path: Path) -> Policy:
@@ -104,6 +111,8 @@ def load_policy(path: Path) -> Policy:
         raise ValueError(f"{source}: no such file")
     if path.stat().st_size > MAX_POLICY_BYTES:
         raise ValueError(f"{source}: larger than {MAX_POLICY_BYTES // 2**20} MiB")
+    if not zipfile.is_zipfile(path):  # np.load would try a .npy array or pickle instead
+        raise ValueError(f"{source}: not a readable policy file (not an npz archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             fmt = str(_array(data, "format", source))
@@ -116,6 +125,15 @@ def load_policy(path: Path) -> Policy:
             coarse = _array(data, "coarse", source)
     except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as error:
         raise ValueError(f"{source}: not a readable policy file ({error})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{source}: meta: expected a JSON object, found {type(meta).__name__}")
+    variant = meta.get("variant", "eq1")
+    if variant not in ("eq1", "split"):
+        raise ValueError(f"{source}: meta.variant: expected 'eq1' or 'split', found {variant!r}")
+    codes_needed = 1 << num_bits(variant)
+    if coarse.ndim != 2 or coarse.shape[0] != codes_needed:
+        raise ValueError(f"{source}: coarse: expected {codes_needed} rows for variant "
+                         f"{variant!r}, found shape {coarse.shape}")
     return Policy(_table_from_arrays(landmarks, codes, q, coarse, source), meta)
 
 

@@ -1,1 +1,1 @@
-"""RLPR Lab simulator: worlds, robot, sensors, noise and a Gymnasium env. Knows nothing of learning."""
+"""RLPR Lab simulator: worlds, robot, sensors, noise, Gymnasium env. Knows nothing of learning."""
