@@ -162,12 +162,13 @@ def shadow_interval(
     """
     u_lo, u_hi = 0.0, 1.0
     ux, uy = bx1 - bx0, by1 - by0
-    # the triangle's edges as (vertex, edge vector), oriented so that inside is >= 0
+    # the triangle's edges as (vertex, edge vector), oriented so that inside is >= 0; the
+    # wall's own edge first: it rejects every occluder that lies behind the wall at once
     for e in range(3):
         if e == 0:
-            vx, vy, ex, ey = ox, oy, ax0 - ox, ay0 - oy
-        elif e == 1:
             vx, vy, ex, ey = ax0, ay0, ax1 - ax0, ay1 - ay0
+        elif e == 1:
+            vx, vy, ex, ey = ox, oy, ax0 - ox, ay0 - oy
         else:
             vx, vy, ex, ey = ax1, ay1, ox - ax1, oy - ay1
         f0 = orient * cross(ex, ey, bx0 - vx, by0 - vy)
