@@ -68,6 +68,11 @@ class EvalConfig(BaseModel):
         None, description="The world's fixed test starts or seeded random collision-free "
         "starts (default: test for goal, random for wander).")
     seed: int = Field(0, ge=0, description="Seed of the start poses and of the runs' Generator.")
+    start_clearance: float = Field(
+        0.6, gt=0, le=10,
+        description="[choice] Random starts keep this far from every wall, m. The robot cannot "
+        "turn in place: a 90-degree turn carries it ~0.3 m forward, so a start closer than "
+        "robot radius + 0.3 m facing a wall is doomed whatever the policy does.")
     band_ratio: float = Field(
         1.0 / 3.0, gt=0, lt=1,
         description="[choice] Middle band: |L - R| < band_ratio (L + R), L and R the clearances "
@@ -350,7 +355,7 @@ def start_poses(world: World, sim: SimConfig, config: EvalConfig) -> np.ndarray:
     poses = np.zeros((config.runs, 3))
     for i in range(config.runs):
         if not random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
-                            arrays.start_cdf, sim.robot_radius + sim.start_clearance, poses[i]):
+                            arrays.start_cdf, config.start_clearance, poses[i]):
             raise ValueError(f"world {world.name!r}: no collision-free start found")
     return poses
 
