@@ -42,9 +42,19 @@ def policy_meta(state: TrainState) -> dict[str, Any]:
     }
 
 
-def write_config(out: Path, state: TrainState) -> None:
-    data = {"world": state.world.name, "train": state.config.model_dump(mode="json")}
+def write_config(out: Path, state: TrainState, init_from: str | None = None) -> None:
+    data = {"world": state.world.name, "train": state.config.model_dump(mode="json"),
+            "init_from": init_from}
     atomic_write_bytes(out / "config.json", (json.dumps(data, indent=2) + "\n").encode())
+
+
+def read_config(out: Path) -> dict[str, Any]:
+    """DIR/config.json, or {} when there is none or it is unreadable."""
+    try:
+        data = json.loads((out / "config.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 def write_curves(out: Path, state: TrainState) -> None:

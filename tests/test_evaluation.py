@@ -223,7 +223,7 @@ def test_load_any_policy_errors(tmp_path: Path, trained: Path) -> None:
     arrays["meta"] = np.array(json.dumps({**meta, "variant": "split"}))
     wrong = tmp_path / "wrong-variant.npz"
     np.savez(wrong, **arrays)
-    with pytest.raises(ValueError, match="variant 'split' has 8192 psi_r codes"):
+    with pytest.raises(ValueError, match="expected 8192 rows for variant 'split'"):
         load_any_policy(wrong)
 
 

@@ -101,7 +101,12 @@ def _train_config(args: argparse.Namespace):
         raise UserError("--" + _first_problem(error).lstrip("-")) from None
 
 
-def _apply_init(state: Any, path: Path) -> None:
+def _apply_init(state: Any, path: Path, resumed: bool) -> None:
+    """Start unseen observations at Q'(o', a) (Section 5.2, end).
+
+    Tabular: a new row starts at Q'(o', a) (``init``; not learned, so re-applied on resume).
+    GRLPR: the coarse tiling starts at Q' once; on resume it holds learned values already.
+    """
     from rlpr.regions import num_bits
     from rlpr.transfer import load_transferred
 
@@ -115,7 +120,8 @@ def _apply_init(state: Any, path: Path) -> None:
                         f"{transferred.q.shape[1]} actions; this run needs {expected} and "
                         f"{state.config.sim.num_actions} (check --variant)")
     if state.config.learn.grlpr:
-        state.table.coarse[:] = transferred.q  # Q = fine (0) + coarse = Q'(o', a)
+        if not resumed:
+            state.table.coarse[:] = transferred.q  # Q = fine (0) + coarse = Q'(o', a)
     else:
         state.table.init[:] = transferred.q
 
@@ -140,10 +146,14 @@ def run(args: argparse.Namespace) -> int:
             runs.restore_state(state, checkpoint, out / "curves.csv")
         except ValueError as error:
             raise UserError(str(error)) from None
-    if args.init_from is not None:
-        _apply_init(state, args.init_from)
+    init_from = args.init_from
+    if args.resume and init_from is None:
+        init_from = runs.read_config(out).get("init_from")  # the run was started with one
+        init_from = Path(init_from) if init_from else None
+    if init_from is not None:
+        _apply_init(state, init_from, resumed=args.resume)
     out.mkdir(parents=True, exist_ok=True)
-    runs.write_config(out, state)
+    runs.write_config(out, state, init_from=str(init_from) if init_from else None)
     progress = _progress(args, config.episodes, state.episodes_done)
 
     def on_block(state: Any, block: Any) -> None:
