@@ -20,9 +20,18 @@ from sim.benchmark import BenchSettings
 
 @dataclass(frozen=True)
 class Benchmark:
-    measure: Callable[[BenchSettings], float]
+    """One entry: ``measure`` gives one figure, or several named ones from one run."""
+
+    measure: Callable[[BenchSettings], float | dict[str, float]]
     unit: str
     description: str
+
+
+def _training(settings: BenchSettings) -> dict[str, float]:
+    from rlpr.benchmark import measure_training
+
+    figures = measure_training(quick=settings.repeats == 1)
+    return {k: float(v) for k, v in figures.items()}
 
 
 BENCHMARKS: dict[str, Benchmark] = {
@@ -37,6 +46,9 @@ BENCHMARKS: dict[str, Benchmark] = {
         "shapely reference loop, perfect lines, one core"),
     "env_steps_per_s": Benchmark(
         benchmark.env_steps_per_s, "steps/s", "Gymnasium env.step() from Python"),
+    "train": Benchmark(
+        _training, "", "the whole training loop (sim, RLPR, learner, test blocks), office, "
+        "GRLPR, 40,000 episodes (--quick: fewer, extrapolated)"),
 }
 
 DERIVED: dict[str, tuple[Callable[[dict[str, float]], float], tuple[str, ...], str]] = {
@@ -45,12 +57,14 @@ DERIVED: dict[str, tuple[Callable[[dict[str, float]], float], tuple[str, ...], s
 }
 
 QUICK_STEPS = 20_000
+_GROUP: dict[str, str] = {}  # figure -> the entry that measured it (entries giving several)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "bench", help="measure the simulator's speed",
-        description="Measure the simulator's speed on one core (office world, random policy).",
+        "bench", help="measure the simulator's and the trainer's speed",
+        description="Measure speed on one core: the simulator (office world, random policy), "
+        "its shapely reference, the Gymnasium env and the whole training loop.",
     )
     parser.add_argument("--json", action="store_true",
                         help="end with one line of JSON holding every figure")
@@ -78,7 +92,12 @@ def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
     results: dict[str, float] = {}
     with benchmark.one_core():
         for name in names:
-            results[name] = BENCHMARKS[name].measure(settings)
+            value = BENCHMARKS[name].measure(settings)
+            if isinstance(value, dict):
+                results.update(value)
+                _GROUP.update(dict.fromkeys(value, name))
+            else:
+                results[name] = value
     for name, (derive, needs, _) in DERIVED.items():
         if all(need in results for need in needs):
             results[name] = derive(results)
@@ -97,11 +116,16 @@ def run(args: argparse.Namespace) -> int:
     print(f"world {settings.world}, {settings.steps:,} compiled steps, "
           f"median of {settings.repeats}")
     for name, value in results.items():
-        if name in BENCHMARKS:
-            unit, description = BENCHMARKS[name].unit, BENCHMARKS[name].description
+        if name in BENCHMARKS or name in _GROUP:
+            entry = BENCHMARKS[_GROUP.get(name, name)]
+            unit, description = entry.unit, entry.description if name not in _GROUP else ""
+            if name in _GROUP and name.endswith("_per_s"):
+                unit = "steps/s"
+            elif name in _GROUP and "seconds" in name:
+                unit = "s"
         else:
             unit, description = "x", DERIVED[name][2]
-        print(f"  {name:<24} {value:>14,.1f} {unit:<8} {description}")
+        print(f"  {name:<31} {value:>14,.1f} {unit:<8} {description}")
     if args.json:
         print(json.dumps({**results, "machine": benchmark.machine()}))
     return 0
