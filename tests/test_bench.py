@@ -10,14 +10,16 @@ from app.cli import main
 from app.commands.bench import BENCHMARKS
 
 KEYS = {"sim_steps_per_s", "sim_noisy_steps_per_s", "reference_steps_per_s", "reference_ratio",
-        "env_steps_per_s"}
+        "env_steps_per_s", "train_steps_per_s", "train_40k_seconds_extrapolated"}
 
 
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--json", "--quick"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     figures = json.loads(lines[-1])
-    assert set(figures) >= KEYS and set(BENCHMARKS) <= set(figures)
+    assert set(figures) >= KEYS
+    single = {name for name in BENCHMARKS if name != "train"}  # "train" gives several figures
+    assert single <= set(figures)
     for key in KEYS:
         assert isinstance(figures[key], float) and figures[key] > 0, key
     assert figures["machine"]["cpu_count"] >= 1
