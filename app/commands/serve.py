@@ -1,0 +1,97 @@
+"""``rlpr-lab serve``: the web visualiser on one local port."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import sys
+import threading
+import time
+import webbrowser
+from pathlib import Path
+from typing import Any
+
+import uvicorn
+
+from app.errors import UserError
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "serve",
+        help="start the web visualiser",
+        description="Serve the live visualiser: landing page, viewer, REST API (/api) and "
+        "its docs (/docs), all on one port. Needs no internet.",
+    )
+    add = parser.add_argument
+    add("--world", default="office", help="world name or JSON file (default: office)")
+    add("--host", default="127.0.0.1", help="interface to listen on (default: 127.0.0.1)")
+    add("--port", type=int, default=8000, help="port (default: 8000; 0 = any free port)")
+    add("--data-dir", type=Path, default=None, help="where policies and runs are saved")
+    add("--shared", action="store_true", help="one presenter session shown to every tab")
+    add("--no-browser", action="store_true", help="do not open a browser")
+    parser.set_defaults(run=run)
+
+
+def has_display() -> bool:
+    """Whether opening a browser makes sense (no console browser on a headless Linux box)."""
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def bind(host: str, port: int) -> socket.socket:
+    if not 0 <= port <= 65535:
+        raise UserError(f"--port: expected 0..65535, got {port}")
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as error:
+        sock.close()
+        reason = error.strerror or error
+        raise UserError(f"cannot listen on {host}:{port} ({reason}); try another --port") from None
+    sock.listen(128)
+    sock.set_inheritable(True)
+    return sock
+
+
+def url_for(host: str, port: int) -> str:
+    shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+    shown = "[::1]" if host == "::" else (f"[{shown}]" if ":" in shown else shown)
+    return f"http://{shown}:{port}/"
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.web import WebSettings, create_app
+
+    if args.data_dir is not None:
+        args.data_dir.mkdir(parents=True, exist_ok=True)
+    settings = WebSettings(
+        world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
+        shared=args.shared,
+    )
+    try:
+        app = create_app(settings)
+    except ValueError as error:  # sim.loading.WorldError is one
+        raise UserError(f"--world {args.world}: {error}") from None
+    sock = bind(args.host, args.port)
+    url = url_for(args.host, sock.getsockname()[1])
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+    print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
+    if settings.shared:
+        print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}")
+    if not args.no_browser and has_display():
+        threading.Thread(target=_open_when_started, args=(server, url), daemon=True).start()
+    server.run(sockets=[sock])
+    return 0
+
+
+def _open_when_started(server: uvicorn.Server, url: str) -> None:
+    for _ in range(300):
+        if server.started:
+            webbrowser.open(url)
+            return
+        time.sleep(0.05)

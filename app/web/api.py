@@ -1,0 +1,116 @@
+"""The REST API under ``/api``: health, worlds, sessions and their commands, jobs."""
+
+from __future__ import annotations
+
+import secrets
+from concurrent.futures import CancelledError
+from typing import Annotated, Literal
+
+import viser
+from fastapi import APIRouter, Header, HTTPException
+from pydantic import BaseModel, Field
+
+from app.web.context import Context
+from app.web.jobs import JobInfo
+from app.web.session import Command, Pause, Play, Reset, Session, SessionState, SetSpeed, Step
+from app.web.worlds import list_world_names
+
+router = APIRouter(prefix="/api")
+COMMAND_TIMEOUT = 10.0
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    viser_version: str
+    world: str
+    world_source: str
+    shared: bool
+    sessions: int
+
+
+class WorldEntry(BaseModel):
+    name: str
+
+
+class CommandRequest(BaseModel):
+    """One command for a session, taking effect before its next step."""
+
+    command: Literal["play", "pause", "step", "reset", "speed"]
+    count: int = Field(1, ge=1, le=10_000, description="Steps to take (command 'step').")
+    steps_per_second: float | None = Field(
+        10.0, gt=0, le=1e6, description="Speed (command 'speed'); null = as fast as possible."
+    )
+
+    def to_command(self) -> Command:
+        match self.command:
+            case "play":
+                return Play()
+            case "pause":
+                return Pause()
+            case "step":
+                return Step(self.count)
+            case "reset":
+                return Reset()
+            case "speed":
+                return SetSpeed(self.steps_per_second)
+
+
+@router.get("/health")
+def health(context: Context) -> Health:
+    return Health(
+        status="ok",
+        viser_version=viser.__version__,
+        world=context.world.name,
+        world_source=context.world.source,
+        shared=context.settings.shared,
+        sessions=len(context.hub.sessions()),
+    )
+
+
+@router.get("/worlds")
+def worlds() -> list[WorldEntry]:
+    return [WorldEntry(name=name) for name in list_world_names()]
+
+
+@router.get("/sessions")
+def sessions(context: Context) -> list[SessionState]:
+    return [session.state for session in context.hub.sessions()]
+
+
+def _session(context: Context, session_id: str) -> Session:
+    session = context.hub.get(session_id)
+    if session is None:
+        raise HTTPException(404, f"no session {session_id!r}")
+    return session
+
+
+@router.get("/sessions/{session_id}")
+def session_state(context: Context, session_id: str) -> SessionState:
+    return _session(context, session_id).state
+
+
+@router.post("/sessions/{session_id}/commands")
+def session_command(
+    context: Context,
+    session_id: str,
+    request: CommandRequest,
+    x_presenter_token: Annotated[str | None, Header()] = None,
+) -> SessionState:
+    """Send a command and return the state once the session thread has applied it. In
+    shared mode the presenter token must come in the ``X-Presenter-Token`` header."""
+    session = _session(context, session_id)
+    if context.settings.shared and not secrets.compare_digest(
+        x_presenter_token or "", context.settings.presenter_token
+    ):
+        raise HTTPException(403, "shared mode: only the presenter (X-Presenter-Token) may steer")
+    try:
+        return session.send(request.to_command()).result(timeout=COMMAND_TIMEOUT)
+    except CancelledError:
+        raise HTTPException(409, f"session {session_id!r} has closed") from None
+    except TimeoutError:
+        raise HTTPException(504, f"session {session_id!r} did not answer in time") from None
+
+
+@router.get("/jobs")
+def jobs(context: Context) -> list[JobInfo]:
+    return context.jobs.jobs()

@@ -1,0 +1,89 @@
+"""Assembles the web app: landing page, REST API, OpenAPI docs and the viser viewer on one port.
+
+viser starts (on an internal loopback port) when the app's lifespan starts and stops with it;
+:func:`create_app` itself only loads the world, so a bad world fails before anything listens.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+import viser
+from fastapi import FastAPI
+from fastapi.middleware.gzip import GZipMiddleware
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+
+from app.web import api
+from app.web.context import WebContext
+from app.web.hub import SessionHub
+from app.web.jobs import JobPool
+from app.web.scene import configure_viewer
+from app.web.settings import WebSettings
+from app.web.viewer import viewer_router
+from app.web.worlds import REPO_ROOT, WorldView, load_world_view
+
+log = logging.getLogger(__name__)
+STATIC_DIR = REPO_ROOT / "static"
+
+
+def start_context(settings: WebSettings, world: WorldView) -> WebContext:
+    """Start viser on a free loopback port and wire the session hub to it."""
+    # viser always prints a banner with its internal port; people must use the public one.
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
+    configure_viewer(server, world.arrays.bounds)
+    jobs = JobPool(settings.max_jobs)
+    hub = SessionHub(server, world, settings, on_session_closed=jobs.cancel_owner)
+    server.on_client_connect(hub.on_connect)
+    server.on_client_disconnect(hub.on_disconnect)
+    return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs)
+
+
+def stop_context(context: WebContext) -> None:
+    context.hub.close()
+    context.jobs.close()
+    context.viser_server.stop()
+
+
+def create_app(settings: WebSettings) -> FastAPI:
+    world = load_world_view(settings.world)  # raises ValueError for a bad world
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        context = start_context(settings, world)
+        app.state.context = context
+        try:
+            yield
+        finally:
+            app.state.context = None
+            stop_context(context)
+
+    app = FastAPI(
+        title="RLPR Lab",
+        description="Watch and steer a robot learning to navigate with RLPR (Frommberger).",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+    app.add_middleware(GZipMiddleware, minimum_size=2048)
+    app.include_router(api.router)
+    app.include_router(viewer_router(lambda: _internal_port(app)))
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/", include_in_schema=False)
+    def landing_page() -> FileResponse:
+        return FileResponse(Path(STATIC_DIR) / "index.html")
+
+    return app
+
+
+def _internal_port(app: FastAPI) -> int:
+    context: WebContext | None = getattr(app.state, "context", None)
+    if context is None:
+        raise RuntimeError("viewer backend not started")
+    return context.viser_server.get_port()

@@ -1,0 +1,176 @@
+"""The top-down scene of one world: grid, start regions, goal, walls, the robot, its trail.
+
+Scene tree: ``/world/...`` is static; ``/robot`` is a frame whose local axes are the
+robot frame of docs/architecture.md (+y along the heading, +x to the robot's right), so
+everything drawn in robot coordinates (rays, RLPR regions) is a child of ``/robot``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+import viser
+
+from app.web.worlds import WorldView
+
+CAMERA_FOV = math.radians(30.0)
+_ASSUMED_ASPECT = 1.0  # width / height of the 3D view left of the docked control panel
+_WALL_Z, _GOAL_Z, _START_Z, _TRAIL_Z, _ROBOT_Z = 0.03, 0.01, 0.005, 0.02, 0.05
+
+# Saturated, mutually distinct on white (Okabe-Ito and Tol's bright/vibrant, darkened
+# yellows); cycled by landmark id.
+LANDMARK_COLOURS: tuple[tuple[int, int, int], ...] = (
+    (230, 159, 0), (0, 114, 178), (0, 158, 115), (213, 94, 0), (204, 121, 167),
+    (86, 180, 233), (180, 160, 0), (170, 51, 119), (34, 136, 51), (238, 51, 119),
+    (0, 153, 136), (120, 80, 200), (204, 51, 17),
+)
+NO_LANDMARK_COLOUR = (90, 90, 90)
+GOAL_COLOUR = (40, 180, 60)
+START_COLOUR = (120, 160, 230)
+ROBOT_COLOUR = (60, 70, 90)
+HEADING_COLOUR = (230, 40, 40)
+TRAIL_COLOUR = (120, 120, 200)
+
+
+def landmark_colour(landmark: int) -> tuple[int, int, int]:
+    if landmark < 0:
+        return NO_LANDMARK_COLOUR
+    return LANDMARK_COLOURS[landmark % len(LANDMARK_COLOURS)]
+
+
+def line_colour(srgb: tuple[int, int, int]) -> tuple[int, int, int]:
+    """The value to give viser's line segments so they show ``srgb`` on screen (viser
+    treats line colours as linear and brightens them by the sRGB transfer curve)."""
+
+    def channel(value: int) -> int:
+        c = value / 255
+        linear = c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+        return round(linear * 255)
+
+    r, g, b = srgb
+    return channel(r), channel(g), channel(b)
+
+
+def robot_wxyz(theta: float) -> tuple[float, float, float, float]:
+    """Quaternion turning the robot frame (+y = heading) to world heading ``theta``."""
+    half = (theta - math.pi / 2) / 2
+    return (math.cos(half), 0.0, 0.0, math.sin(half))
+
+
+def polygon_mesh(polygon: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (3 per triangle, float32) and faces of a simple polygon, at height ``z``."""
+    triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(polygon))
+    corners = [np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)]
+    flat = np.concatenate(corners).reshape(-1, 2)
+    vertices = np.column_stack([flat, np.full(len(flat), z)]).astype(np.float32)
+    faces = np.arange(len(flat), dtype=np.uint32).reshape(-1, 3)
+    return vertices, faces
+
+
+def top_down_camera(bounds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera position and look-at point showing the whole world from above."""
+    xmin, ymin, xmax, ymax = bounds
+    centre = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2, 0.0])
+    half_extent = max((ymax - ymin) / 2, (xmax - xmin) / 2 / _ASSUMED_ASPECT) * 1.12
+    height = half_extent / math.tan(CAMERA_FOV / 2)
+    return centre + np.array([0.0, 0.0, height]), centre
+
+
+def configure_viewer(server: viser.ViserServer, bounds: np.ndarray) -> None:
+    """Camera, lights and theme shared by every client.
+
+    No shadows and no environment map: the scene is flat, the map only washes out the
+    translucent regions, and software WebGL (SwiftShader, the browser tests) renders it slowly.
+    """
+    position, look_at = top_down_camera(bounds)
+    camera = server.initial_camera
+    camera.position = tuple(position)
+    camera.look_at = tuple(look_at)
+    camera.up = (0.0, 1.0, 0.0)
+    camera.fov = CAMERA_FOV
+    server.scene.configure_default_lights(cast_shadow=False)
+    server.scene.configure_environment_map(None)
+    server.gui.configure_theme(
+        control_width="medium", show_share_button=False, show_logo=False,
+        brand_color=(40, 90, 160),
+    )
+    server.gui.main_panel.dock_right()
+
+
+@dataclass(frozen=True)
+class RobotPose:
+    x: float
+    y: float
+    theta: float
+
+
+class WorldScene:
+    """Draws one world on a scene (``server.scene`` or one client's ``client.scene``)."""
+
+    def __init__(self, scene: viser.SceneApi, world: WorldView, robot_radius: float) -> None:
+        self._scene = scene
+        self._draw_world(world)
+        self.robot = scene.add_frame("/robot", show_axes=False)
+        scene.add_cylinder(
+            "/robot/body", radius=robot_radius, height=0.04, color=ROBOT_COLOUR,
+            position=(0.0, 0.0, _ROBOT_Z),  # viser's cylinder axis is z already
+            cast_shadow=False, receive_shadow=False,
+        )
+        tip_z = _ROBOT_Z + 0.03
+        heading = np.array([[[0.0, 0.0, tip_z], [0.0, robot_radius * 1.3, tip_z]]])
+        scene.add_line_segments(
+            "/robot/heading", heading.astype(np.float32), line_colour(HEADING_COLOUR),
+            thickness=0.06,
+        )
+        self._trail = scene.add_line_segments(
+            "/trail", np.zeros((1, 2, 3), np.float32), line_colour(TRAIL_COLOUR),
+            thickness=0.03, visible=False,
+        )
+
+    def _draw_world(self, world: WorldView) -> None:
+        arrays = world.arrays
+        xmin, ymin, xmax, ymax = arrays.bounds
+        self._scene.add_grid(
+            "/world/grid", width=float(xmax - xmin), height=float(ymax - ymin), plane="xy",
+            position=((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), cell_size=0.5,
+            section_size=1.0, cell_color=(232, 232, 232), section_color=(200, 200, 200),
+            shadow_opacity=0.0,
+        )
+        for index, region in enumerate(world.start_regions):
+            vertices, faces = polygon_mesh(region, _START_Z)
+            self._scene.add_mesh_simple(
+                f"/world/start/{index}", vertices, faces, color=START_COLOUR, opacity=0.18,
+                side="double", cast_shadow=False, receive_shadow=False,
+            )
+        vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
+        self._scene.add_mesh_simple(
+            "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="double",
+            cast_shadow=False, receive_shadow=False,
+        )
+        points = np.zeros((len(arrays.walls), 2, 3), dtype=np.float32)
+        points[:, 0, :2] = arrays.walls[:, :2]
+        points[:, 1, :2] = arrays.walls[:, 2:]
+        points[:, :, 2] = _WALL_Z
+        colours = np.array(
+            [line_colour(landmark_colour(int(m))) for m in arrays.landmarks], dtype=np.uint8
+        )
+        self._scene.add_line_segments(
+            "/world/walls", points, np.repeat(colours[:, None, :], 2, axis=1), thickness=0.12
+        )
+
+    def show(self, pose: RobotPose, trail: np.ndarray) -> None:
+        """Move the robot; ``trail`` (k, 2) is the episode's path so far."""
+        self.robot.position = (pose.x, pose.y, 0.0)
+        self.robot.wxyz = robot_wxyz(pose.theta)
+        if len(trail) >= 2:
+            segments = np.zeros((len(trail) - 1, 2, 3), dtype=np.float32)
+            segments[:, 0, :2] = trail[:-1]
+            segments[:, 1, :2] = trail[1:]
+            segments[:, :, 2] = _TRAIL_Z
+            self._trail.points = segments
+            self._trail.visible = True
+        else:
+            self._trail.visible = False

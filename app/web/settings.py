@@ -1,0 +1,43 @@
+"""Settings of one web app instance (what ``rlpr-lab serve`` passes in)."""
+
+from __future__ import annotations
+
+import os
+import secrets
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+def _default_jobs() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+class WebSettings(BaseModel):
+    """How the web app runs. Built by the CLI or by tests; never at import time."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    world: str = Field(
+        "office", description="World name (worlds/<name>.json) or JSON path sessions start in."
+    )
+    host: str = Field("127.0.0.1", description="Interface of the public port.")
+    port: int = Field(8000, ge=0, le=65535, description="Public port; 0 picks a free one.")
+    data_dir: Path | None = Field(
+        None, description="Where policies and runs are saved; None = nothing is saved."
+    )
+    shared: bool = Field(
+        False, description="One presenter session shown to every tab, not one per tab."
+    )
+    presenter_token: str = Field(
+        default_factory=lambda: secrets.token_urlsafe(8),
+        description="Makes a tab the presenter in shared mode; REST commands need it then.",
+    )
+    max_jobs: int = Field(
+        default_factory=_default_jobs, ge=1, le=256,
+        description="Background jobs run at once (default: one per core).",
+    )
+    frame_rate: float = Field(
+        30.0, gt=0, le=60, description="Most visual frames a session sends per second."
+    )
+    seed: int = Field(0, ge=0, description="Seed of the first session; later ones count up.")

@@ -1,0 +1,107 @@
+"""The viser viewer behind the one public port.
+
+viser is its own websocket server; it listens on an internal loopback port. This module
+serves viser's self-contained client build (``viser/client/build/index.html``) at
+``/viewer/`` and forwards the websocket at ``/viewer`` to that internal port, bytes both
+ways, with the ``viser-v<version>`` subprotocol the client offers.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+import viser
+import websockets
+from fastapi import APIRouter, WebSocket
+from fastapi.responses import HTMLResponse, RedirectResponse
+from starlette.websockets import WebSocketDisconnect, WebSocketState
+from websockets.asyncio.client import ClientConnection
+from websockets.typing import Subprotocol
+
+VISER_BUILD_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
+_MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # what viser's own server accepts
+
+
+@cache
+def _viewer_index() -> bytes:
+    return (VISER_BUILD_DIR / "index.html").read_bytes()
+
+
+def viewer_router(internal_port: Callable[[], int]) -> APIRouter:
+    """Routes for the viewer page and its websocket; ``internal_port()`` gives viser's port."""
+    router = APIRouter(include_in_schema=False)
+
+    @router.get("/viewer")
+    async def viewer_redirect() -> RedirectResponse:
+        return RedirectResponse("/viewer/")
+
+    @router.get("/viewer/")
+    async def viewer_page() -> HTMLResponse:
+        return HTMLResponse(_viewer_index(), headers={"Cache-Control": "no-cache"})
+
+    async def proxy(websocket: WebSocket) -> None:
+        await forward_websocket(websocket, f"ws://127.0.0.1:{internal_port()}")
+
+    router.add_api_websocket_route("/viewer", proxy)
+    router.add_api_websocket_route("/viewer/", proxy)
+    return router
+
+
+async def forward_websocket(websocket: WebSocket, upstream_url: str) -> None:
+    """Accept ``websocket`` and relay it to ``upstream_url`` until either side closes."""
+    offered = list(websocket.scope.get("subprotocols", []))
+    viser_protocols = [p for p in offered if p.startswith("viser-v")]
+    try:
+        upstream = await websockets.connect(
+            upstream_url,
+            subprotocols=[Subprotocol(p) for p in viser_protocols] or None,
+            max_size=_MAX_MESSAGE_BYTES,
+            compression=None,
+            open_timeout=5,
+        )
+    except (OSError, websockets.WebSocketException):
+        await websocket.close(code=1011, reason="viewer backend unavailable")
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+    async with upstream:
+        to_upstream = asyncio.create_task(_browser_to_upstream(websocket, upstream))
+        to_browser = asyncio.create_task(_upstream_to_browser(upstream, websocket))
+        done, pending = await asyncio.wait(
+            {to_upstream, to_browser}, return_when=asyncio.FIRST_COMPLETED
+        )
+        for task in pending:
+            task.cancel()
+        for task in pending:
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        for task in done:
+            task.exception()  # a side that hung up raises; either way the relay ends
+    if websocket.client_state == WebSocketState.CONNECTED:
+        code = upstream.close_code or 1000
+        with contextlib.suppress(RuntimeError, WebSocketDisconnect):
+            await websocket.close(code=code, reason=upstream.close_reason or "")
+
+
+async def _browser_to_upstream(websocket: WebSocket, upstream: ClientConnection) -> None:
+    while True:
+        message = await websocket.receive()
+        if message["type"] == "websocket.disconnect":
+            return
+        data = message.get("bytes")
+        if data is None:
+            data = message.get("text")
+        if data is not None:
+            await upstream.send(data)
+
+
+async def _upstream_to_browser(upstream: ClientConnection, websocket: WebSocket) -> None:
+    with contextlib.suppress(websockets.ConnectionClosed):
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await websocket.send_bytes(data)
+            else:
+                await websocket.send_text(data)

@@ -1,0 +1,21 @@
+// The landing page's header line: what the server reports at /api/health.
+"use strict";
+
+async function showHealth() {
+  const status = document.getElementById("status");
+  try {
+    const response = await fetch("/api/health");
+    if (!response.ok) throw new Error(`HTTP ${response.status}`);
+    const health = await response.json();
+    const mode = health.shared ? "shared session" : "one session per tab";
+    const placeholder = health.world_source === "placeholder" ? " (placeholder)" : "";
+    status.textContent = `world ${health.world}${placeholder} · ${mode}`;
+    status.dataset.state = "ok";
+  } catch (error) {
+    status.textContent = `server unreachable (${error.message})`;
+    status.dataset.state = "error";
+  }
+}
+
+showHealth();
+setInterval(showHealth, 10000);

@@ -1,0 +1,66 @@
+"""Browser-test fixtures: the web app on a free port in a thread, and a real Chromium.
+
+Browser tests are marked ``@pytest.mark.browser`` and are never skipped: a missing
+Chromium is an error. Screenshots go to ``tests/artifacts/`` (git-ignored).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import BrowserContext, Page, sync_playwright
+
+from app.web import WebSettings
+from app.web.live import LiveApp, serve_in_thread
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync",
+]
+ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
+VIEWPORT = {"width": 1024, "height": 700}
+
+
+@pytest.fixture
+def web_settings() -> WebSettings:
+    """Override in a test module (or parametrize) for other modes, e.g. ``shared=True``."""
+    return WebSettings(port=0, max_jobs=1)
+
+
+@pytest.fixture
+def live_app(web_settings: WebSettings) -> Iterator[LiveApp]:
+    with serve_in_thread(web_settings) as live:
+        yield live
+
+
+@pytest.fixture
+def browser(tmp_path: Path) -> Iterator[BrowserContext]:
+    """A fresh headless Chromium (own profile directory) with one 1024x700 context."""
+    if not CHROMIUM.is_file():
+        pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM),
+            args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT,  # type: ignore[arg-type]
+        )
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+@pytest.fixture
+def screenshot(request: pytest.FixtureRequest) -> Callable[[Page, str], Path]:
+    """``screenshot(page, "step")`` saves tests/artifacts/<test>-<step>.png and returns it."""
+
+    def take(page: Page, step: str) -> Path:
+        ARTIFACTS.mkdir(exist_ok=True)
+        path = ARTIFACTS / f"{request.node.name}-{step}.png"
+        page.screenshot(path=str(path))
+        return path
+
+    return take

@@ -1,0 +1,118 @@
+"""The app on one port without a browser: REST API, docs, landing page, viewer proxy, CLI."""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Iterator
+
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from app.cli import main
+from app.web import WebSettings, create_app
+
+TOKEN = "let-me-present"
+
+
+@pytest.fixture
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app(WebSettings(port=0, max_jobs=1))) as client:
+        yield client
+
+
+@pytest.fixture
+def shared_client() -> Iterator[TestClient]:
+    settings = WebSettings(port=0, shared=True, presenter_token=TOKEN, max_jobs=1)
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
+def test_health_and_worlds(client: TestClient) -> None:
+    health = client.get("/api/health").json()
+    assert health["status"] == "ok"
+    assert health["world"] == "office"
+    assert health["viser_version"] == "1.1.1"
+    assert health["sessions"] == 0
+    names = [w["name"] for w in client.get("/api/worlds").json()]
+    assert "office" in names
+
+
+def test_sessions_start_empty_and_unknown_ones_are_404(client: TestClient) -> None:
+    assert client.get("/api/sessions").json() == []
+    assert client.get("/api/sessions/tab-99").status_code == 404
+    response = client.post("/api/sessions/tab-99/commands", json={"command": "step"})
+    assert response.status_code == 404
+
+
+def test_bad_commands_are_422(shared_client: TestClient) -> None:
+    bad = [{"command": "fly"}, {"command": "step", "count": 0}, {"command": "step", "count": 10**6}]
+    for body in bad:
+        response = shared_client.post(
+            "/api/sessions/shared/commands", json=body, headers={"X-Presenter-Token": TOKEN}
+        )
+        assert response.status_code == 422, body
+
+
+def test_shared_mode_needs_the_presenter_token(shared_client: TestClient) -> None:
+    (session,) = shared_client.get("/api/sessions").json()
+    assert session["id"] == "shared"
+    url = "/api/sessions/shared/commands"
+    assert shared_client.post(url, json={"command": "step"}).status_code == 403
+    denied = shared_client.post(url, json={"command": "step"}, headers={"X-Presenter-Token": "x"})
+    assert denied.status_code == 403
+    body = {"command": "step", "count": 4}
+    state = shared_client.post(url, json=body, headers={"X-Presenter-Token": TOKEN}).json()
+    assert state["total_steps"] == 4
+    assert shared_client.get("/api/sessions/shared").json()["total_steps"] == 4
+
+
+def test_jobs_list_starts_empty(client: TestClient) -> None:
+    assert client.get("/api/jobs").json() == []
+
+
+def test_landing_page_docs_and_viewer_are_served(client: TestClient) -> None:
+    landing = client.get("/")
+    assert landing.status_code == 200
+    assert 'src="/viewer/"' in landing.text
+    assert client.get("/static/app.css").status_code == 200
+    assert client.get("/docs").status_code == 200
+    paths = client.get("/openapi.json").json()["paths"]
+    assert {"/api/health", "/api/worlds", "/api/sessions"} <= set(paths)
+    viewer = client.get("/viewer/")
+    assert viewer.status_code == 200
+    assert "<title>Viser</title>" in viewer.text
+    assert client.get("/viewer", follow_redirects=False).headers["location"] == "/viewer/"
+
+
+def test_viewer_websocket_is_proxied_with_the_viser_subprotocol(client: TestClient) -> None:
+    with client.websocket_connect("/viewer", subprotocols=["viser-v1.1.1"]) as websocket:
+        assert websocket.accepted_subprotocol == "viser-v1.1.1"
+        first = websocket.receive_bytes()  # viser's first message (msgpack)
+        assert len(first) > 0
+
+
+def test_a_wrong_viser_version_is_refused_by_viser_through_the_proxy(client: TestClient) -> None:
+    with (
+        client.websocket_connect("/viewer", subprotocols=["viser-v0.0.1"]) as websocket,
+        pytest.raises(WebSocketDisconnect) as closed,
+    ):
+        while True:
+            websocket.receive_bytes()
+    assert closed.value.code == 1002
+
+
+def test_serve_with_a_bad_world_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--world", "no-such-world", "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rlpr-lab: error: --world no-such-world:")
+    assert "Traceback" not in err
+
+
+def test_serve_on_a_taken_port_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        assert main(["serve", "--port", str(port), "--no-browser"]) == 2
+    assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
