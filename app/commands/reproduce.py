@@ -1,0 +1,111 @@
+"""``rlpr-lab reproduce``: re-run the paper's experiments and write figures and REPORT.md."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from app.errors import UserError
+
+CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf", "all")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "reproduce",
+        help="re-run the paper's experiments (Figs. 5-8, Conf) and write REPORT.md",
+        description="Train and evaluate every run an experiment needs (runs shared between "
+        "experiments are done once), through a local process pool or a Dask cluster, then "
+        "write figures (PNG, SVG), CSV tables and DIR/REPORT.md with our numbers beside the "
+        "paper's. Rerunning with the same DIR resumes: finished runs are not redone. See "
+        "docs/reproduce.md.",
+    )
+    p.add_argument("experiment", choices=CHOICES, help="which experiment (all: every one)")
+    p.add_argument("--seeds", type=int, metavar="N",
+                   help="seeds 0..N-1 per run (default 5; with --quick 2)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="smoke scale: 2,000 episodes per run, short evaluations (same code)")
+    p.add_argument("--workers", type=int, metavar="K",
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler, e.g. tcp://host:8786 (its "
+                   "workers must see DIR at the same path)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="list the jobs and their estimated cost; run nothing")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.seeds is not None and not 1 <= args.seeds <= 1000:
+        raise UserError(f"--seeds: expected a number from 1 to 1000, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers: expected a positive number, got {args.workers}")
+    if args.workers is not None and args.dask:
+        raise UserError("--workers and --dask exclude each other (Dask has its own workers)")
+    if args.dask and "://" not in args.dask:
+        raise UserError(f"--dask: expected a scheduler address like tcp://host:8786, got "
+                        f"{args.dask!r}")
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} exists and is not a folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    from rlpr.experiments import EXPERIMENTS, FULL, QUICK, jobs_for, plans
+    from rlpr.report import write_report
+    from rlpr.sweep import SweepError, open_executor, run_sweep
+
+    _check(args)
+    scale = QUICK if args.quick else FULL
+    seeds = list(range(args.seeds if args.seeds is not None else (2 if args.quick else 5)))
+    names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    every = plans(scale)
+    jobs = jobs_for([every[n] for n in names], scale, seeds)
+    out: Path = args.out
+    if args.dry_run:
+        return _dry_run(jobs, out, args.workers)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "rlpr-lab reproduce " + " ".join(shlex.quote(a) for a in _argv(args))
+    start = time.perf_counter()
+    try:
+        with open_executor(args.workers, args.dask) as executor:
+            sweep = run_sweep(jobs, out, executor, progress=not args.quiet)
+    except SweepError as error:
+        write_report(out, scale, seeds, command, error.result)
+        raise UserError(f"{error}\nfinished runs are kept in {out}; rerun to retry") from None
+    except OSError as error:  # e.g. the Dask scheduler cannot be reached
+        raise UserError(f"--dask {args.dask}: {error}" if args.dask else str(error)) from None
+    report = write_report(out, scale, seeds, command, sweep)
+    print(f"{len(sweep.ran)} job(s) run, {len(sweep.skipped)} reused, "
+          f"{time.perf_counter() - start:.1f} s; wrote {report}")
+    return 0
+
+
+def _argv(args: argparse.Namespace) -> list[str]:
+    argv = [args.experiment, "--out", str(args.out)]
+    if args.seeds is not None:
+        argv += ["--seeds", str(args.seeds)]
+    if args.quick:
+        argv.append("--quick")
+    return argv
+
+
+def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
+    import os
+
+    from rlpr.sweep import read_done
+
+    todo = [j for j in jobs if read_done(out, j.kind, j.key) is None]
+    for job in todo:
+        print(f"{job.kind:5} {job.key} {job.cost:7.1f}  {job.label}")
+    cost = sum(j.cost for j in todo)
+    cores = workers or os.cpu_count() or 1
+    print(f"{len(todo)} of {len(jobs)} job(s) to run; estimated {cost:.0f} core-seconds, "
+          f"about {cost / cores / 60:.1f} min on {cores} worker(s)", file=sys.stdout)
+    return 0

@@ -1,0 +1,136 @@
+"""``rlpr-lab reproduce``: the whole pipeline at quick scale, run sharing, reports, errors."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from rlpr.experiments import (
+    EXPERIMENTS,
+    FULL,
+    QUICK,
+    Stat,
+    checkpoint_episodes,
+    jobs_for,
+    plans,
+    smooth,
+)
+from rlpr.sweep import job_key
+
+
+def _key(experiment: str, label: str, seed: int = 0) -> str:
+    plan = plans(FULL)[experiment]
+    run = next(s.run for s in plan.series if s.label == label)
+    return job_key("train", run.model_dump(), seed)
+
+
+def test_runs_are_shared_between_experiments() -> None:
+    assert _key("fig5", "rho = 20") == _key("fig5-prolong", "rho = 20")
+    assert _key("fig5", "rho = 1") == _key("fig5-prolong", "rho = 1")
+    assert _key("fig7", "perfect lines") == _key("fig8", "grlpr")
+    assert _key("conf", "perfect lines") == _key("fig8", "tabular")
+    assert _key("fig5", "rho = 20") != _key("fig5", "rho = 20", seed=1)
+    assert _key("fig5", "rho = 20") != _key("fig5-prolong", "rho = 20, prolongation 5 cm")
+    every = jobs_for(list(plans(FULL).values()), FULL, [0, 1])
+    trains = [j for j in every if j.kind == "train"]
+    # 4 (fig5) + 1 (prolongation) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular) + 1 (conf rho 10)
+    assert len(trains) == 14 * 2 == len({j.key for j in trains})
+    evals = [j for j in every if j.kind == "eval"]
+    # fig7's ad-hoc evaluation of its perfect-lines run is fig8's at the last checkpoint
+    assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1) * 2
+    assert all(d in {j.key for j in trains} for j in evals for d in j.depends)
+
+
+def test_keys_are_stable_and_follow_the_config() -> None:
+    config = plans(FULL)["fig5"].series[0].run.model_dump()
+    assert job_key("train", config, 3) == job_key("train", dict(reversed(config.items())), 3)
+    changed = {**config, "train": {**config["train"], "episodes": 39_900}}
+    assert job_key("train", changed, 3) != job_key("train", config, 3)
+    assert re.fullmatch(r"[0-9a-f]{16}", job_key("train", config, 3))
+
+
+def test_checkpoints_and_helpers() -> None:
+    assert checkpoint_episodes(40_000, 100, 5) == [8_000, 16_000, 24_000, 32_000, 40_000]
+    assert checkpoint_episodes(2_000, 100, 5) == [400, 800, 1_200, 1_600, 2_000]
+    assert checkpoint_episodes(250, 100, 5) == [100, 200, 250]
+    np.testing.assert_allclose(smooth(np.array([1.0, 0.0, 1.0, 1.0]), 2), [1, 0.5, 0.5, 1])
+    stat = Stat.of([0.5, 0.7, 0.6])
+    assert (stat.mean, stat.low, stat.high) == pytest.approx((0.6, 0.5, 0.7))
+    assert stat.pct() == "60.0% (50%-70%)" and Stat.of([]).pct() == "n/a"
+
+
+@pytest.mark.slow
+def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The CI smoke test: every experiment at quick scale, one seed, one worker (about 30 s)."""
+    out = tmp_path / "repro"
+    assert main(["reproduce", "all", "--quick", "--seeds", "1", "--out", str(out),
+                 "--workers", "1", "--quiet"]) == 0
+    report = (out / "REPORT.md").read_text()
+    assert "| experiment | claim | paper | ours | criterion | status |" in report
+    rows = [line for line in report.splitlines() if line.startswith("| ")][1:]
+    for name in EXPERIMENTS:
+        assert any(row.startswith(f"| {name} |") for row in rows), name
+        assert (out / name / f"{name}-runs.csv").is_file()
+    assert all(row.rstrip(" |").rsplit("| ", 1)[1] in ("matches", "differs", "info")
+               for row in rows)
+    assert "## Differences and their causes" in report
+    differs = [row for row in rows if row.endswith("| differs |")]
+    assert report.count("Cause: _to be written._") == len(differs)
+    assert "Quick scale" in report and "not comparable" in report
+    for stem in ("fig5/fig5-curves", "fig5-prolong/fig5-prolong-curves", "fig6/fig6-curves",
+                 "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf"):
+        for suffix in (".png", ".svg"):
+            path = out / f"{stem}{suffix}"
+            assert path.is_file() and path.stat().st_size > 1000, path
+    assert len(list(out.glob("fig7/fig7-trajectories-*.png"))) == 2
+    assert len(list(out.glob("fig8/fig8-trajectories-*.png"))) == 4
+    runs = sorted((out / "runs").iterdir())
+    assert len(runs) == 14
+    for run in runs:
+        for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
+                     "done.json"):
+            assert (run / name).is_file(), run / name
+        assert len(list((run / "checkpoints").glob("policy-*.npz"))) == QUICK.checkpoints
+        lines = (run / "curves.csv").read_text().splitlines()
+        assert len(lines) == 1 + QUICK.episodes // 100
+    assert len(list((out / "evals").glob("*/done.json"))) == 2 + 3 * QUICK.checkpoints * 4 - 1
+    capsys.readouterr()
+    # a second invocation finds every run: nothing is redone, the report is rewritten
+    assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().out.startswith("0 job(s) run, 3 reused")
+
+
+def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
+                 "--workers", "2", "--dry-run"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("375 of 375 job(s) to run; estimated")
+    minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
+    assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
+    assert last.endswith("on 2 worker(s)")
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seeds", "0"], "--seeds: expected a number from 1 to 1000, got 0"),
+    (["--workers", "0"], "--workers: expected a positive number"),
+    (["--workers", "2", "--dask", "tcp://127.0.0.1:1"], "exclude each other"),
+    (["--dask", "localhost"], "--dask: expected a scheduler address"),
+])
+def test_user_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str],
+                     message: str) -> None:
+    assert main(["reproduce", "fig5", "--quick", "--out", str(tmp_path), *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_out_must_be_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert main(["reproduce", "conf", "--quick", "--out", str(target)]) == 2
+    assert "is not a folder" in capsys.readouterr().err
