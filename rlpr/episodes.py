@@ -75,7 +75,7 @@ def _start(pose: np.ndarray, episode: int, starts: np.ndarray, world: WorldArray
     draw_episode_holes(world.walls, params, rng, buf)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def learn_episodes(
     world: WorldArrays, params: SimParams, rp: ReprParams, lp: LearnParams,
     rng: np.random.Generator, buf: SensorBuffers, table: QTable, traces: Traces,
@@ -133,7 +133,7 @@ def learn_episodes(
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def greedy_episodes(
     world: WorldArrays, params: SimParams, rp: ReprParams, grlpr: bool,
     rng: np.random.Generator, buf: SensorBuffers, table: QTable,

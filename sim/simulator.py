@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.arrays import WorldArrays, world_arrays
-from sim.config import RUNNING, SimConfig, SimParams
+from sim.config import RUNNING, TIMEOUT, SimConfig, SimParams
 from sim.kernels.robot import clearance, random_start
 from sim.kernels.sensing import (
     SensorBuffers,
@@ -101,7 +101,10 @@ class Simulator:
                                  self.arrays.goal, self._params, self.rng)
         self.steps += 1
         self.status = int(status)
-        self._sense()
+        if self.status in (RUNNING, TIMEOUT):
+            # like the training loop: no observation after a terminal step (goal, collision),
+            # so the random stream stays the same as there; the last observation stays shown
+            self._sense()
         return StepResult(float(reward), self.status)
 
     def _sense(self) -> None:

@@ -6,6 +6,7 @@ import threading
 import time
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 from app.web.session import Frame, Pause, Play, Reset, Session, SetConfig, SetSpeed, Step
@@ -68,11 +69,13 @@ def test_play_runs_at_the_chosen_speed_and_pause_stops(session: Session) -> None
 
 def test_frames_are_throttled_while_stepping_flat_out(office: WorldView) -> None:
     frames: list[Frame] = []
+    times: list[float] = []
     lock = threading.Lock()
 
     def publish(frame: Frame) -> None:
         with lock:
             frames.append(frame)
+            times.append(time.monotonic())
 
     session = Session("fast", office, seed=5, frame_rate=30.0)
     session.set_publisher(publish)
@@ -86,7 +89,10 @@ def test_frames_are_throttled_while_stepping_flat_out(office: WorldView) -> None
         session.close()
     with lock:
         published = len(frames)
-    assert published <= 1.5 * 30 + 3, published  # the hard bound: never above 30 Hz
+        gaps = np.diff(times)
+    # the hard bound: never above 30 Hz, over whatever time the frames really spanned
+    span = float(np.sum(gaps))
+    assert published - 1 <= 30 * span + 2, (published, span)
     # Loose lower bounds: the cores are shared with other work while the tests run.
     assert published >= 5, published  # the clients do get a stream of frames
     assert state.total_steps > 5 * published, (state.total_steps, published)  # not frame-bound
