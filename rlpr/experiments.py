@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from rlpr.policy import atomic_write_bytes
 from rlpr.runs import read_curves
 from rlpr.sweep import (
     METHODS,
@@ -42,6 +41,7 @@ from rlpr.sweep import (
     read_done,
     train_job,
 )
+from sim.atomic import atomic_write_bytes
 
 SMOOTH_BLOCKS = 10  # moving mean of the learning curves, per seed, in the figures
 EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf")

@@ -9,8 +9,6 @@ tabular policy).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +18,7 @@ import numpy as np
 
 from rlpr.qtable import QTable, table_from_rows
 from rlpr.regions import num_bits
+from sim.atomic import atomic_write_bytes
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
 MAX_POLICY_BYTES = 256 * 1024 * 1024
@@ -52,25 +51,6 @@ class Policy:
         """Q(o, a) of every visited observation (fine + coarse for GRLPR)."""
         _, codes, q = self.rows()
         return q + self.table.coarse[codes] if self.grlpr else q.copy()
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write via a temporary file in the same folder, fsync, then rename over ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def policy_bytes(table: QTable, meta: dict[str, Any]) -> bytes:

@@ -33,8 +33,8 @@ from rlpr.experiments import (
     write_evals_csv,
     write_runs_csv,
 )
-from rlpr.policy import atomic_write_bytes
 from rlpr.sweep import METHODS, SweepResult
+from sim.atomic import atomic_write_bytes
 
 # --- figures -----------------------------------------------------------------------------------
 

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from rlpr.policy import atomic_write_bytes, load_policy, save_policy
+from rlpr.policy import load_policy, save_policy
 from rlpr.training import TestBlock, TrainConfig, TrainState, curve_rows
+from sim.atomic import atomic_write_bytes
 
 CURVE_FIELDS = [f.name for f in fields(TestBlock)]
 

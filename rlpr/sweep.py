@@ -40,7 +40,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlpr.policy import atomic_write_bytes
+from sim.atomic import atomic_write_bytes
 
 TARGET_WORLD = "floor"  # [choice] the unknown world of Figs. 7 and 8
 METHODS = {"adhoc": "ad-hoc GRLPR", "vote": "Eq. (5)", "weighted": "Eq. (2)"}
@@ -361,7 +361,7 @@ def conf_row(state: Any) -> dict[str, Any]:
 
 
 def write_conf(path: Path, rows: list[dict[str, Any]]) -> None:
-    from rlpr.policy import atomic_write_bytes
+    from sim.atomic import atomic_write_bytes
 
     lines = [",".join(CONF_FIELDS)]
     lines += [",".join(repr(row[f]) for f in CONF_FIELDS) for row in rows]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rlpr.evaluation import Evaluation
-from rlpr.policy import atomic_write_bytes
+from sim.atomic import atomic_write_bytes
 from sim.render import render_world, save_figure
 from sim.world import World
 

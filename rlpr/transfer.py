@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from sim.atomic import atomic_write
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
 """The ``format`` value of every policy file (docs/architecture.md)."""
@@ -264,24 +265,14 @@ def save_transferred(
     support = np.ascontiguousarray(policy.support, dtype=np.int64)
     has_data = np.ascontiguousarray(policy.has_data, dtype=np.bool_)
     _check_arrays(q_rlpr, support, has_data, where="policy")
-    target = Path(path)
-    fd, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez(
-                handle,
-                format=np.array(POLICY_FORMAT),
-                meta=np.array(meta_text),
-                q_rlpr=q_rlpr,
-                support=support,
-                has_data=has_data,
-            )
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(temp_name, target)
-    except BaseException:
-        Path(temp_name).unlink(missing_ok=True)
-        raise
+    atomic_write(Path(path), lambda handle: np.savez(
+        handle,
+        format=np.array(POLICY_FORMAT),
+        meta=np.array(meta_text),
+        q_rlpr=q_rlpr,
+        support=support,
+        has_data=has_data,
+    ))
 
 
 def load_transferred(path: str | os.PathLike[str]) -> tuple[TransferredPolicy, dict[str, Any]]:

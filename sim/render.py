@@ -6,8 +6,6 @@ atomically: to a temporary file in the same folder, flushed to disk, then rename
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,6 +17,7 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as PolygonPatch
 
+from sim.atomic import atomic_write
 from sim.world import World
 
 GOAL_COLOUR = "#2ca02c"
@@ -159,21 +158,10 @@ def save_figure(figure: Figure, out: Path) -> None:
     suffix = out.suffix.lower()
     if suffix not in (".png", ".svg"):
         raise ValueError(f"expected an output file ending in .png or .svg, found {out.name!r}")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=suffix, dir=out.parent)
-    try:
-        with os.fdopen(handle, "wb") as file:
-            figure.savefig(
-                file,
-                format=suffix[1:],
-                dpi=110,
-                bbox_inches="tight",
-                metadata={"Software": None} if suffix == ".png" else {"Date": None},
-            )
-            file.flush()
-            os.fsync(file.fileno())
-        os.chmod(temp_name, 0o644)  # mkstemp makes it private; a picture is for everyone
-        os.replace(temp_name, out)
-    except BaseException:
-        Path(temp_name).unlink(missing_ok=True)
-        raise
+    atomic_write(out, lambda file: figure.savefig(
+        file,
+        format=suffix[1:],
+        dpi=110,
+        bbox_inches="tight",
+        metadata={"Software": None} if suffix == ".png" else {"Date": None},
+    ))

@@ -126,17 +126,11 @@ def _apply_init(state: Any, path: Path, resumed: bool) -> None:
         state.table.init[:] = transferred.q
 
 
-def run(args: argparse.Namespace) -> int:
+def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path) -> Any:
+    """A fresh run, or the run in ``out`` continued from its latest checkpoint."""
     from rlpr import runs
-    from rlpr.training import new_state, run_training, summary
+    from rlpr.training import new_state
 
-    if args.episodes < 1:
-        raise UserError(f"--episodes: expected a positive number, got {args.episodes}")
-    world = load_world_arg(args.world)
-    config = _train_config(args)
-    out: Path = args.out
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out: {out} exists and is not a folder")
     state = new_state(config, world)
     if args.resume:
         checkpoint = runs.latest_checkpoint(out)
@@ -148,12 +142,46 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(str(error)) from None
     init_from = args.init_from
     if args.resume and init_from is None:
-        init_from = runs.read_config(out).get("init_from")  # the run was started with one
-        init_from = Path(init_from) if init_from else None
+        recorded = runs.read_config(out).get("init_from")  # the run was started with one
+        init_from = Path(recorded) if recorded else None
     if init_from is not None:
         _apply_init(state, init_from, resumed=args.resume)
     out.mkdir(parents=True, exist_ok=True)
     runs.write_config(out, state, init_from=str(init_from) if init_from else None)
+    return state
+
+
+def _write_results(state: Any, out: Path) -> dict[str, Any]:
+    from rlpr import runs
+    from rlpr.policy import save_policy
+    from rlpr.training import summary
+    from sim.atomic import atomic_write_bytes
+
+    config = state.config
+    save_policy(out / "policy.npz", state.table, runs.policy_meta(state))
+    runs.write_curves(out, state)
+    noise = "perfect lines" if config.sim.rho is None else f"rho = {config.sim.rho}"
+    title = (f"{state.world.name}, {'GRLPR' if config.learn.grlpr else 'tabular'}, "
+             f"{config.variant}, {noise}, sigma = {config.sim.sigma:g}, seed {config.seed}")
+    runs.plot_curves(state.curve, out / "curves.png", title)
+    result = summary(state)
+    result["out"] = str(out)
+    atomic_write_bytes(out / "summary.json", (json.dumps(result, indent=2) + "\n").encode())
+    return result
+
+
+def run(args: argparse.Namespace) -> int:
+    from rlpr import runs
+    from rlpr.training import run_training
+
+    if args.episodes < 1:
+        raise UserError(f"--episodes: expected a positive number, got {args.episodes}")
+    world = load_world_arg(args.world)
+    config = _train_config(args)
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} exists and is not a folder")
+    state = _prepared_state(args, world, config, out)
     progress = _progress(args, config.episodes, state.episodes_done)
 
     def on_block(state: Any, block: Any) -> None:
@@ -169,20 +197,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    from rlpr.policy import save_policy
-
-    save_policy(out / "policy.npz", state.table, runs.policy_meta(state))
-    runs.write_curves(out, state)
-    title = f"{world.name}, {'GRLPR' if config.learn.grlpr else 'tabular'}, {config.variant}, " \
-            f"{'perfect lines' if config.sim.rho is None else f'rho = {config.sim.rho}'}, " \
-            f"sigma = {config.sim.sigma:g}, seed {config.seed}"
-    runs.plot_curves(state.curve, out / "curves.png", title)
-    result = summary(state)
-    result["out"] = str(out)
-    atomic = (json.dumps(result, indent=2) + "\n").encode()
-    from rlpr.policy import atomic_write_bytes
-
-    atomic_write_bytes(out / "summary.json", atomic)
+    result = _write_results(state, out)
     if args.json:
         print(json.dumps(result))
     else:
