@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -103,7 +104,7 @@ def load_policy(path: Path) -> Policy:
             codes = _array(data, "obs_rlpr", source)
             q = _array(data, "q", source)
             coarse = _array(data, "coarse", source)
-    except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError) as error:
+    except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, zlib.error) as error:
         raise ValueError(f"{source}: not a readable policy file ({error})") from None
     if not isinstance(meta, dict):
         raise ValueError(f"{source}: meta: expected a JSON object, found {type(meta).__name__}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import secrets
 import socket
 import sys
 import threading
@@ -28,7 +29,11 @@ def register(subparsers: Any) -> None:
     add("--world", default="office", help="world name or JSON file (default: office)")
     add("--host", default="127.0.0.1", help="interface to listen on (default: 127.0.0.1)")
     add("--port", type=int, default=8000, help="port (default: 8000; 0 = any free port)")
-    add("--data-dir", type=Path, default=None, help="where policies and runs are saved")
+    add("--data-dir", type=Path, default=None,
+        help="user worlds, policies and runs (default: the per-user data folder)")
+    add("--token", default=None,
+        help="token that API writes (POST/PUT/DELETE) need as 'Authorization: Bearer TOKEN'; "
+        "generated and printed when --host is not a loopback address")
     add("--shared", action="store_true", help="one presenter session shown to every tab")
     add("--no-browser", action="store_true", help="do not open a browser")
     parser.set_defaults(run=run)
@@ -65,13 +70,19 @@ def url_for(host: str, port: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.api import is_loopback
     from app.web import WebSettings, create_app
 
     if args.data_dir is not None:
         args.data_dir.mkdir(parents=True, exist_ok=True)
+    token = args.token
+    if token is not None and (not token.strip() or not token.isascii() or len(token) > 256):
+        raise UserError("--token: expected 1 to 256 ASCII characters")
+    if token is None and not is_loopback(args.host):
+        token = secrets.token_urlsafe(16)
     settings = WebSettings(
         world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
-        shared=args.shared,
+        shared=args.shared, api_token=token,
     )
     try:
         app = create_app(settings)
@@ -81,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     url = url_for(args.host, sock.getsockname()[1])
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
+    if token is not None:
+        print(f"API writes need the header 'Authorization: Bearer {token}'", flush=True)
     if settings.shared:
         print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}")
     if not args.no_browser and has_display():

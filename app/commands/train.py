@@ -40,6 +40,9 @@ def register(subparsers: Any) -> None:
                    help="a transferred policy (rlpr-lab transfer) that initialises unseen "
                    "observations")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--data-dir", type=Path, metavar="DIR",
+                   help="data folder whose worlds/ holds the user worlds --world may name "
+                   "(default: the per-user data folder)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -59,11 +62,14 @@ def add_world_and_noise_arguments(p: argparse.ArgumentParser) -> None:
                    help="add the spin and back-up escape actions of Section 5.3")
 
 
-def load_world_arg(name: str):
-    from sim.loading import WorldError, load_world
+def load_world_arg(name: str, data_dir: Path | None = None):
+    """A shipped world, a user world of ``data_dir`` (default: the per-user data folder), or
+    a world file, by ``--world``."""
+    from app.commands.world import load_named_world
+    from sim.loading import WorldError
 
     try:
-        return load_world(name)
+        return load_named_world(name, data_dir)
     except WorldError as error:
         raise UserError(str(error) or f"cannot load world {name!r}") from None
 
@@ -176,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise UserError(f"--episodes: expected a positive number, got {args.episodes}")
-    world = load_world_arg(args.world)
+    world = load_world_arg(args.world, args.data_dir)
     config = _train_config(args)
     out: Path = args.out
     if out.exists() and not out.is_dir():

@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from app.errors import UserError
-from sim.loading import WorldError, list_worlds, load_world
+from app.storage import Storage, default_data_dir
+from sim.loading import WorldError, load_world
 from sim.validate import reachability
 from sim.world import World
 
@@ -30,12 +31,16 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "Prints one summary line per good file; for a bad one, one line per problem naming "
         "the field, what was expected and what was found. Exit 0 when all are good, else 2.",
     )
-    validate.add_argument("files", nargs="+", metavar="FILE", help="world file or shipped name")
+    validate.add_argument("files", nargs="+", metavar="FILE", help="world file or world name")
+    add_data_dir_argument(validate)
     validate.set_defaults(run=run_validate)
 
     listing = commands.add_parser(
-        "list", help="list the shipped worlds", description="List the shipped worlds."
+        "list", help="list the shipped and the user worlds",
+        description="List the shipped worlds, then the user worlds of the data folder "
+        "(marked 'user').",
     )
+    add_data_dir_argument(listing)
     listing.set_defaults(run=run_list)
 
     render = commands.add_parser(
@@ -44,11 +49,29 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description="Draw FILE: walls coloured by landmark, goal (green), start regions "
         "(blue), test starts (arrows) and a scale bar.",
     )
-    render.add_argument("file", metavar="FILE", help="world file or shipped name")
+    render.add_argument("file", metavar="FILE", help="world file or world name")
+    add_data_dir_argument(render)
     render.add_argument(
         "--out", required=True, type=Path, metavar="PNG", help="output picture (.png or .svg)"
     )
     render.set_defaults(run=run_render)
+
+
+def add_data_dir_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--data-dir", type=Path, default=None, metavar="DIR",
+        help="data folder whose worlds/ holds the user worlds (default: the per-user data "
+        "folder, as for rlpr-lab serve)",
+    )
+
+
+def storage_for(data_dir: Path | None) -> Storage:
+    return Storage(data_dir if data_dir is not None else default_data_dir())
+
+
+def load_named_world(name: str, data_dir: Path | None) -> World:
+    """A shipped world, a user world of the data folder, or a world file, by ``name``."""
+    return load_world(storage_for(data_dir).world_source(name))
 
 
 def _usage(parser: argparse.ArgumentParser) -> int:
@@ -80,7 +103,7 @@ def run_validate(args: argparse.Namespace) -> int:
     failed = False
     for name in args.files:
         try:
-            world = load_world(name)
+            world = load_named_world(name, args.data_dir)
         except WorldError as error:
             failed = True
             for line in error.lines():
@@ -90,17 +113,18 @@ def run_validate(args: argparse.Namespace) -> int:
     return 2 if failed else 0
 
 
-def run_list(_args: argparse.Namespace) -> int:
-    for name in list_worlds():
+def run_list(args: argparse.Namespace) -> int:
+    for entry in storage_for(args.data_dir).list_worlds():
+        marker = "" if entry.origin == "built-in" else "(user) "
         try:
-            world = load_world(name)
+            world = load_world(entry.path)
         except WorldError as error:
-            print(f"{name}: broken ({error})")
+            print(f"{entry.name:<20} {marker}broken ({error})")
             continue
-        first = world.description.split(". ")[0].rstrip(".")
+        first = world.description.split(". ")[0].rstrip(".") or "no description"
         if len(first) > 100:
             first = first[:97] + "..."
-        print(f"{name:<20} {first}")
+        print(f"{entry.name:<20} {marker}{first}")
     return 0
 
 
@@ -111,7 +135,7 @@ def run_render(args: argparse.Namespace) -> int:
     if out.suffix.lower() not in (".png", ".svg"):
         raise UserError(f"--out: expected a file ending in .png or .svg, found {str(out)!r}")
     try:
-        world = load_world(args.file)
+        world = load_named_world(args.file, args.data_dir)
     except WorldError as error:
         raise UserError(str(error)) from None
     try:

@@ -1,4 +1,5 @@
-"""The REST API under ``/api``: health, worlds, sessions and their commands, jobs."""
+"""The REST API under ``/api``: health, sessions and their commands, jobs (worlds, policies and
+runs are in :mod:`app.api`)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,6 @@ from pydantic import BaseModel, Field
 from app.web.context import Context
 from app.web.jobs import JobInfo
 from app.web.session import Command, Pause, Play, Reset, Session, SessionState, SetSpeed, Step
-from app.web.worlds import list_world_names
 
 router = APIRouter(prefix="/api")
 COMMAND_TIMEOUT = 10.0
@@ -26,10 +26,6 @@ class Health(BaseModel):
     world_source: str
     shared: bool
     sessions: int
-
-
-class WorldEntry(BaseModel):
-    name: str
 
 
 class CommandRequest(BaseModel):
@@ -65,11 +61,6 @@ def health(context: Context) -> Health:
         shared=context.settings.shared,
         sessions=len(context.hub.sessions()),
     )
-
-
-@router.get("/worlds")
-def worlds() -> list[WorldEntry]:
-    return [WorldEntry(name=name) for name in list_world_names()]
 
 
 @router.get("/sessions")

@@ -19,6 +19,8 @@ from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 
+from app.api import ApiState, BodyLimit, add_error_handlers, routers
+from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
 from app.web import api
 from app.web.context import WebContext
 from app.web.hub import SessionHub
@@ -52,7 +54,9 @@ def stop_context(context: WebContext) -> None:
 
 
 def create_app(settings: WebSettings) -> FastAPI:
-    world = load_world_view(settings.world)  # raises ValueError for a bad world
+    storage = Storage(settings.data_dir or default_data_dir())
+    # a user world by name, else a shipped one or a path; raises ValueError for a bad world
+    world = load_world_view(storage.world_source(settings.world))
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -69,9 +73,15 @@ def create_app(settings: WebSettings) -> FastAPI:
         description="Watch and steer a robot learning to navigate with RLPR (Frommberger).",
         version="0.1.0",
         lifespan=lifespan,
+        separate_input_output_schemas=False,  # one "World" schema for bodies and answers
     )
+    app.state.api = ApiState(storage=storage, host=settings.host, token=settings.api_token)
     app.add_middleware(GZipMiddleware, minimum_size=2048)
+    app.add_middleware(BodyLimit, max_bytes=MAX_POLICY_UPLOAD + 1024 * 1024)
+    add_error_handlers(app)
     app.include_router(api.router)
+    for router in routers:
+        app.include_router(router)
     app.include_router(viewer_router(lambda: _internal_port(app)))
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 

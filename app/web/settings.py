@@ -33,6 +33,10 @@ class WebSettings(BaseModel):
         default_factory=lambda: secrets.token_urlsafe(8),
         description="Makes a tab the presenter in shared mode; REST commands need it then.",
     )
+    api_token: str | None = Field(
+        None, description="Bearer token that POST/PUT/DELETE under /api need; None: writes are "
+        "open on a loopback host and refused on any other (rlpr-lab serve generates one then).",
+    )
     max_jobs: int = Field(
         default_factory=_default_jobs, ge=1, le=256,
         description="Background jobs run at once (default: one per core).",

@@ -1,0 +1,88 @@
+"""What the API's handlers depend on, as ``Annotated`` aliases: the storage, write access.
+
+:class:`ApiState` is built once by ``app.web.main.create_app`` and kept on ``app.state.api``.
+Writes (POST, PUT, DELETE) take :data:`WriteAccess`: open when the server listens on a
+loopback address and no token is set; otherwise they need ``Authorization: Bearer <token>``,
+compared in constant time. Reads stay open.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import secrets
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from app.storage import Storage
+
+_bearer = HTTPBearer(
+    auto_error=False,
+    scheme_name="token",
+    description="Needed for POST, PUT and DELETE when the server is not bound to 127.0.0.1 "
+    "(or was started with --token): 'Authorization: Bearer <token>'.",
+)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` only accepts connections from this machine (127.0.0.0/8, ::1,
+    localhost). Any other name or address, including 0.0.0.0, counts as a network."""
+    if host.lower() in ("localhost", "localhost."):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class ApiState:
+    storage: Storage
+    host: str
+    token: str | None
+
+    @property
+    def writes_open(self) -> bool:
+        """Writes need no token: loopback only, and nobody asked for one."""
+        return self.token is None and is_loopback(self.host)
+
+
+def get_api_state(request: Request) -> ApiState:
+    state: ApiState = request.app.state.api
+    return state
+
+
+State = Annotated[ApiState, Depends(get_api_state)]
+
+
+def get_storage(state: State) -> Storage:
+    return state.storage
+
+
+StorageDep = Annotated[Storage, Depends(get_storage)]
+
+
+def require_write_access(
+    state: State,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> None:
+    """403/401 unless this request may write (see the module docstring)."""
+    if state.writes_open:
+        return
+    if state.token is None:  # bound to a network without a token: fail closed
+        raise HTTPException(
+            403, f"writes are disabled: the server listens on {state.host} without a token "
+            "(start it with --token, or let rlpr-lab serve generate one)")
+    if credentials is None:
+        raise HTTPException(
+            401, "this server needs a token for writes: send 'Authorization: Bearer <token>' "
+            "(the token is printed when the server starts)",
+            headers={"WWW-Authenticate": "Bearer"})
+    if not secrets.compare_digest(credentials.credentials.encode(), state.token.encode()):
+        raise HTTPException(403, "wrong token", headers={"WWW-Authenticate": "Bearer"})
+
+
+WriteAccess = Depends(require_write_access)
+"""Put into a write route's ``dependencies=[...]``."""

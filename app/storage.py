@@ -1,0 +1,412 @@
+"""The user data folder: saved worlds, policies and training runs (``--data-dir``).
+
+```
+DATA_DIR/worlds/<name>.json      worlds made by users (the shipped ones in worlds/ are read-only)
+DATA_DIR/policies/<name>.npz     policy files (rlpr/policy.py or rlpr-only, rlpr/transfer.py)
+DATA_DIR/runs/<name>/            training runs (config.json, curves.csv, policy.npz, summary.json)
+```
+
+Names follow :data:`sim.world.NAME_PATTERN` (lower-case letters, digits, ``-``, ``_``; at most
+64 characters), so a name is never a path: no ``..``, no slash, no dot, nothing outside ASCII.
+Every write goes through :func:`rlpr.policy.atomic_write_bytes` (a temporary file in the same
+folder, fsync, rename): a writer killed mid-save leaves the old file or the new one. Uploaded
+policies are loaded from a temporary file first and never kept when they do not load.
+
+Errors are :class:`StorageError` subclasses whose message names the problem; the web API maps
+them to 4xx answers, the CLI prints them.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import zipfile
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import platformdirs
+
+from rlpr.policy import atomic_write_bytes, load_policy
+from rlpr.runs import read_config, read_curves
+from rlpr.training import TestBlock
+from rlpr.transfer import load_transferred
+from sim.loading import WORLDS_DIR, WorldError, load_world, parse_world
+from sim.world import NAME_PATTERN, Problem, World
+
+MAX_POLICY_UPLOAD = 64 * 1024 * 1024
+"""Largest policy file accepted for upload (64 MiB)."""
+MAX_POLICY_UNPACKED = 256 * 1024 * 1024
+"""Largest total the arrays of an uploaded policy may unpack to (no decompression bombs)."""
+MAX_POLICY_MEMBERS = 16
+RESERVED_NAMES = frozenset(
+    {"schema", "con", "prn", "aux", "nul"} | {f"{d}{i}" for d in ("com", "lpt") for i in range(10)}
+)
+"""Names no user file may take: ``schema`` is the route ``/api/worlds/schema``; the rest are
+device names on Windows."""
+
+Origin = Literal["built-in", "user"]
+PolicyKind = Literal["policy", "rlpr-only"]
+
+
+def default_data_dir() -> Path:
+    """The per-user data folder (e.g. ``~/.local/share/rlpr-lab`` on Linux)."""
+    return Path(platformdirs.user_data_dir("rlpr-lab", appauthor=False))
+
+
+class StorageError(ValueError):
+    """A request the data folder cannot carry out; the message says why."""
+
+    def __init__(self, message: str, problems: list[Problem] | None = None) -> None:
+        super().__init__(message)
+        self.problems = problems or []
+
+
+class BadName(StorageError):
+    """The name does not follow the safe pattern."""
+
+
+class NotFound(StorageError):
+    """No such world, policy or run."""
+
+
+class ReadOnly(StorageError):
+    """A shipped world: it cannot be changed or deleted."""
+
+
+class AlreadyExists(StorageError):
+    """Creating something under a name that is taken (or reserved, or built-in)."""
+
+
+class InvalidContent(StorageError):
+    """The uploaded world or policy does not load; ``problems`` says where for worlds."""
+
+
+class TooLarge(StorageError):
+    """Larger than the limit for its kind."""
+
+
+class BrokenFile(StorageError):
+    """A file in the data folder that no longer loads (edited by hand, say)."""
+
+
+def check_name(name: str, kind: str = "name") -> str:
+    """``name`` when it follows the safe pattern, else :class:`BadName` saying what is wrong."""
+    if not isinstance(name, str) or not name.isascii() or not re.fullmatch(NAME_PATTERN, name):
+        shown = repr(name[:80]) + ("..." if len(name) > 80 else "")
+        raise BadName(
+            f"{kind} {shown}: expected 1 to 64 characters, lower-case letters a-z, digits, "
+            "'-' and '_', starting with a letter or digit (no dots, slashes or spaces)"
+        )
+    if name in RESERVED_NAMES:
+        raise AlreadyExists(f"{kind} {name!r}: this name is reserved; choose another")
+    return name
+
+
+@dataclass(frozen=True)
+class WorldEntry:
+    name: str
+    origin: Origin
+    path: Path
+
+
+@dataclass(frozen=True)
+class PolicyEntry:
+    name: str
+    kind: PolicyKind | None  # None: the file no longer loads
+    size_bytes: int
+    modified: float  # POSIX seconds
+    meta: dict[str, Any] = field(default_factory=dict)
+    problem: str | None = None
+
+
+@dataclass(frozen=True)
+class RunEntry:
+    name: str
+    world: str | None
+    summary: dict[str, Any]
+    has_policy: bool
+    modified: float
+
+
+@dataclass(frozen=True)
+class RunDetail:
+    entry: RunEntry
+    config: dict[str, Any]
+    curves: list[TestBlock]
+    problems: list[str]
+
+
+class Storage:
+    """One data folder. Thread-safe: check-then-write steps hold a lock."""
+
+    def __init__(self, root: Path, builtin_worlds: Path = WORLDS_DIR) -> None:
+        self.root = Path(root)
+        self.builtin_worlds = Path(builtin_worlds)
+        self._lock = threading.Lock()
+
+    @property
+    def worlds_dir(self) -> Path:
+        return self.root / "worlds"
+
+    @property
+    def policies_dir(self) -> Path:
+        return self.root / "policies"
+
+    @property
+    def runs_dir(self) -> Path:
+        return self.root / "runs"
+
+    # --- worlds ----------------------------------------------------------------------------
+
+    def _builtin_path(self, name: str) -> Path:
+        return self.builtin_worlds / f"{name}.json"
+
+    def builtin_names(self) -> list[str]:
+        return sorted(p.stem for p in _named_files(self.builtin_worlds, ".json"))
+
+    def list_worlds(self) -> list[WorldEntry]:
+        """The built-in worlds, then the user worlds, each sorted by name."""
+        builtin = [WorldEntry(n, "built-in", self._builtin_path(n)) for n in self.builtin_names()]
+        taken = {entry.name for entry in builtin}
+        user = [
+            WorldEntry(p.stem, "user", p)
+            for p in _named_files(self.worlds_dir, ".json")
+            if p.stem not in taken
+        ]
+        return builtin + sorted(user, key=lambda entry: entry.name)
+
+    def find_world(self, name: str) -> WorldEntry:
+        check_name(name, "world")
+        if self._builtin_path(name).is_file():
+            return WorldEntry(name, "built-in", self._builtin_path(name))
+        path = self.worlds_dir / f"{name}.json"
+        if path.is_file():
+            return WorldEntry(name, "user", path)
+        raise NotFound(f"world {name!r}: no such world (GET /api/worlds lists them)")
+
+    def read_world(self, name: str) -> World:
+        entry = self.find_world(name)
+        try:
+            return load_world(entry.path)
+        except WorldError as error:
+            raise BrokenFile(f"world {name!r}: the stored file no longer loads: {error}",
+                             error.problems) from None
+
+    def parse_world(self, data: bytes) -> World:
+        """Parse and validate world JSON as ``rlpr-lab world validate`` does."""
+        try:
+            return parse_world(data, "world")
+        except WorldError as error:
+            raise InvalidContent(str(error), error.problems) from None
+
+    def save_world(self, world: World, *, create: bool) -> tuple[WorldEntry, bool]:
+        """Save a user world under ``world.name``; ``create`` refuses an existing name.
+        Returns the entry and whether it is new."""
+        name = check_name(world.name, "world")
+        if self._builtin_path(name).is_file():
+            error = AlreadyExists if create else ReadOnly
+            raise error(f"world {name!r} is a built-in world and read-only; "
+                        "save yours under another name")
+        path = self.worlds_dir / f"{name}.json"
+        data = (world.model_dump_json(indent=2) + "\n").encode()
+        with self._lock:
+            existed = path.is_file()
+            if create and existed:
+                raise AlreadyExists(f"world {name!r} exists already; PUT /api/worlds/{name} "
+                                    "replaces it")
+            atomic_write_bytes(path, data)
+        return WorldEntry(name, "user", path), not existed
+
+    def delete_world(self, name: str) -> None:
+        entry = self.find_world(name)
+        if entry.origin == "built-in":
+            raise ReadOnly(f"world {name!r} is a built-in world and cannot be deleted")
+        with self._lock:
+            _unlink(entry.path, f"world {name!r}")
+
+    def world_source(self, name_or_path: str) -> str:
+        """What :func:`sim.loading.load_world` should open for a CLI ``--world`` argument:
+        a built-in name as it is, a user world's file, or the argument unchanged (a path)."""
+        try:
+            entry = self.find_world(name_or_path)
+        except StorageError:
+            return name_or_path
+        return name_or_path if entry.origin == "built-in" else str(entry.path)
+
+    # --- policies --------------------------------------------------------------------------
+
+    def _policy_path(self, name: str) -> Path:
+        return self.policies_dir / f"{check_name(name, 'policy')}.npz"
+
+    def list_policies(self) -> list[PolicyEntry]:
+        return [self._policy_entry(p) for p in _named_files(self.policies_dir, ".npz")]
+
+    def find_policy(self, name: str) -> Path:
+        path = self._policy_path(name)
+        if not path.is_file():
+            raise NotFound(f"policy {name!r}: no such policy (GET /api/policies lists them)")
+        return path
+
+    def has_policy(self, name: str) -> bool:
+        return self._policy_path(name).is_file()
+
+    def policy_entry(self, name: str) -> PolicyEntry:
+        return self._policy_entry(self.find_policy(name))
+
+    def _policy_entry(self, path: Path) -> PolicyEntry:
+        stat = path.stat()
+        try:
+            kind, meta = _load_policy_file(path)
+        except InvalidContent as error:
+            return PolicyEntry(path.stem, None, stat.st_size, stat.st_mtime, {}, str(error))
+        return PolicyEntry(path.stem, kind, stat.st_size, stat.st_mtime, meta)
+
+    def save_policy(self, name: str, data: bytes, *, create: bool) -> tuple[PolicyEntry, bool]:
+        """Check ``data`` loads as a policy (from a temporary file), then save it atomically.
+        Returns the entry and whether it is new."""
+        path = self._policy_path(name)
+        if len(data) > MAX_POLICY_UPLOAD:
+            raise TooLarge(f"policy {name!r}: {len(data)} bytes; at most {MAX_POLICY_UPLOAD}")
+        if create and path.is_file():
+            raise AlreadyExists(f"policy {name!r} exists already; PUT replaces it")
+        self.policies_dir.mkdir(parents=True, exist_ok=True)
+        staged = self.policies_dir / f".upload-{name}-{threading.get_ident()}.tmp"
+        try:
+            atomic_write_bytes(staged, data)
+            try:
+                _load_policy_file(staged)
+            except InvalidContent as error:
+                raise InvalidContent(str(error).replace(str(staged), f"policy {name!r}")) from None
+            with self._lock:
+                existed = path.is_file()
+                if create and existed:
+                    raise AlreadyExists(f"policy {name!r} exists already; PUT replaces it")
+                atomic_write_bytes(path, data)
+        finally:
+            staged.unlink(missing_ok=True)
+        return self._policy_entry(path), not existed
+
+    def delete_policy(self, name: str) -> None:
+        path = self.find_policy(name)
+        with self._lock:
+            _unlink(path, f"policy {name!r}")
+
+    # --- runs ------------------------------------------------------------------------------
+
+    def list_runs(self) -> list[RunEntry]:
+        if not self.runs_dir.is_dir():
+            return []
+        folders = sorted(p for p in self.runs_dir.iterdir() if p.is_dir() and _is_name(p.name))
+        return [self._run_entry(p) for p in folders]
+
+    def read_run(self, name: str) -> RunDetail:
+        folder = self.runs_dir / check_name(name, "run")
+        if not folder.is_dir():
+            raise NotFound(f"run {name!r}: no such training run (GET /api/runs lists them)")
+        problems: list[str] = []
+        curves: list[TestBlock] = []
+        curves_path = folder / "curves.csv"
+        if curves_path.is_file():
+            try:
+                curves = read_curves(curves_path)
+            except (OSError, ValueError, KeyError, TypeError) as error:
+                problems.append(f"curves.csv does not read: {type(error).__name__}: {error}")
+        else:
+            problems.append("no curves.csv yet")
+        return RunDetail(self._run_entry(folder), read_config(folder), curves, problems)
+
+    def _run_entry(self, folder: Path) -> RunEntry:
+        config = read_config(folder)
+        world = config.get("world")
+        return RunEntry(
+            name=folder.name,
+            world=world if isinstance(world, str) else None,
+            summary=_read_json_object(folder / "summary.json"),
+            has_policy=(folder / "policy.npz").is_file(),
+            modified=folder.stat().st_mtime,
+        )
+
+
+# --- helpers -------------------------------------------------------------------------------
+
+
+def _is_name(text: str) -> bool:
+    return text.isascii() and re.fullmatch(NAME_PATTERN, text) is not None
+
+
+def _named_files(folder: Path, suffix: str) -> list[Path]:
+    """Files ``<name><suffix>`` in ``folder`` whose name is a safe one (temp files start
+    with a dot and are skipped)."""
+    if not folder.is_dir():
+        return []
+    return sorted(
+        p for p in folder.iterdir()
+        if p.suffix == suffix and _is_name(p.stem) and p.stem not in RESERVED_NAMES and p.is_file()
+    )
+
+
+def _unlink(path: Path, what: str) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        raise NotFound(f"{what}: no such file") from None
+
+
+def _read_json_object(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _check_archive(path: Path) -> set[str]:
+    """Refuse archives numpy should not open: too many members, encrypted or unusual
+    compression, or arrays unpacking to more than :data:`MAX_POLICY_UNPACKED`. Returns the
+    member names."""
+    if not zipfile.is_zipfile(path):
+        raise InvalidContent(f"{path}: expected an npz archive (a zip file), found other bytes")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = archive.infolist()
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+        raise InvalidContent(f"{path}: not a readable npz archive ({error})") from None
+    if len(members) > MAX_POLICY_MEMBERS:
+        raise InvalidContent(f"{path}: expected at most {MAX_POLICY_MEMBERS} arrays, "
+                             f"found {len(members)}")
+    for member in members:
+        if member.flag_bits & 0x1:
+            raise InvalidContent(f"{path}: {member.filename!r}: expected plain arrays, "
+                                 "found an encrypted member")
+        if member.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise InvalidContent(f"{path}: {member.filename!r}: expected stored or deflated "
+                                 f"arrays, found compression method {member.compress_type}")
+    unpacked = sum(member.file_size for member in members)
+    if unpacked > MAX_POLICY_UNPACKED:
+        raise InvalidContent(f"{path}: arrays unpack to {unpacked} bytes; at most "
+                             f"{MAX_POLICY_UNPACKED}")
+    return {member.filename for member in members}
+
+
+# What numpy and zipfile raise for damaged archives besides ValueError (load_policy and
+# load_transferred turn most of them into ValueError already).
+_ARCHIVE_ERRORS = (ValueError, OSError, EOFError, KeyError, RuntimeError, NotImplementedError,
+                   zipfile.BadZipFile, zlib.error, MemoryError, OverflowError)
+
+
+def _load_policy_file(path: Path) -> tuple[PolicyKind, dict[str, Any]]:
+    """Load ``path`` fully (no pickle) as a policy, or as an rlpr-only policy when it has
+    ``q_rlpr``; returns its kind and meta."""
+    members = _check_archive(path)
+    try:
+        if "q_rlpr.npy" in members:
+            _, meta = load_transferred(path)
+            return "rlpr-only", meta
+        return "policy", load_policy(path).meta
+    except _ARCHIVE_ERRORS as error:
+        text = str(error) if isinstance(error, ValueError) else \
+            f"not a readable npz archive ({type(error).__name__}: {error})"
+        raise InvalidContent(text if str(path) in text else f"{path}: {text}") from None
