@@ -13,22 +13,17 @@ import pytest
 from playwright.sync_api import BrowserContext, Page, sync_playwright
 
 from app.web import WebSettings
-from app.web.live import LiveApp, serve_in_thread
+from app.web.live import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-    "--disable-quic", "--no-first-run", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync",
-]
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 VIEWPORT = {"width": 1024, "height": 700}
 
 
 @pytest.fixture
-def web_settings() -> WebSettings:
-    """Override in a test module (or parametrize) for other modes, e.g. ``shared=True``."""
-    return WebSettings(port=0, max_jobs=1)
+def web_settings(tmp_path: Path) -> WebSettings:
+    """Override in a test module (or parametrize) for other modes, e.g. ``shared=True``.
+    The data folder is the test's own (saved policies never reach the user's)."""
+    return WebSettings(port=0, max_jobs=1, data_dir=tmp_path / "data")
 
 
 @pytest.fixture

@@ -14,11 +14,13 @@ KEYS = {"sim_steps_per_s", "sim_noisy_steps_per_s", "reference_steps_per_s", "re
 
 
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["bench", "--json", "--quick"]) == 0
+    # every entry but the web one, which drives a real browser (run it with --only web)
+    assert main(["bench", "--json", "--quick",
+                 *[f"--only={name}" for name in BENCHMARKS if name != "web"]]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     figures = json.loads(lines[-1])
     assert set(figures) >= KEYS
-    single = {name for name in BENCHMARKS if name != "train"}  # "train" gives several figures
+    single = {name for name in BENCHMARKS if name not in ("train", "web")}  # several figures
     assert single <= set(figures)
     for key in KEYS:
         assert isinstance(figures[key], float) and figures[key] > 0, key

@@ -1,4 +1,6 @@
-"""The visualiser in a real Chromium: the page loads, the viewer connects, Step moves the robot."""
+"""The visualiser in a real Chromium: the page loads and connects, Step moves the robot, the
+rho slider changes the noise and the drawing, the right RLPR region lights up next to a wall,
+background training draws the learning curve, transfer shows Conf(pi') and drives."""
 
 from __future__ import annotations
 
@@ -12,7 +14,9 @@ import pytest
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web import WebSettings
+from app.web.commands import Reset, Step
 from app.web.live import LiveApp
+from app.web.session import Session
 
 pytestmark = pytest.mark.browser
 CONNECT_TIMEOUT_MS = 60_000
@@ -33,6 +37,21 @@ def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = ""
             return value
         time.sleep(0.1)
     raise AssertionError(f"timed out waiting for {what or condition}")
+
+
+def the_session(live: LiveApp) -> Session:
+    (state,) = wait_for(lambda: sessions(live), what="the tab's session")
+    session = live.context.hub.get(state["id"])
+    assert session is not None
+    return session
+
+
+def slider_input(viewer: FrameLocator, label: str) -> Any:
+    """The number box of a viser slider (see shared/notes/viser-facts.md)."""
+    row = viewer.get_by_text(label, exact=True).locator(
+        "xpath=ancestor::*[contains(@class, 'Flex-root')][1]"
+    )
+    return row.locator("input").last
 
 
 def open_viewer(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator]:
@@ -158,3 +177,93 @@ def test_shared_mode_has_one_presenter(
     expect(presenter_view.get_by_role("button", name="Become presenter")).to_be_visible()
     expect(presenter_view.get_by_role("button", name="Step")).to_have_count(0)
     screenshot(presenter, "demoted")
+
+
+NEXT_TO_WALL = (3.0, 4.5, 0.0)  # office: heading +x, the wall y = 4 0.5 m to the right
+
+
+def test_rho_slider_changes_the_noise_and_the_drawing(
+    live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
+) -> None:
+    page, viewer = open_viewer(browser, live_app)
+    session = the_session(live_app)
+    view = live_app.context.hub.view(session.id)
+    assert view is not None
+    assert sessions(live_app)[0]["sim"]["rho"] is None  # perfect lines to begin with
+    session.send(Reset(NEXT_TO_WALL)).result(10)
+    clean = wait_for(lambda: view.perception.drawn_pieces, what="pieces drawn")
+    page.wait_for_timeout(800)
+    screenshot(page, "perfect-lines")
+
+    number = slider_input(viewer, "rho (holes)")
+    number.fill("30")
+    number.press("Enter")
+    wait_for(lambda: sessions(live_app)[0]["sim"]["rho"] == 30, what="rho = 30 in the session")
+    expect(viewer.get_by_role("checkbox", name="Perfect lines")).not_to_be_checked()
+    session.send(Reset(NEXT_TO_WALL)).result(10)  # same pose, noisy detection now
+    noisy = wait_for(lambda: view.perception.drawn_pieces > clean and view.perception.drawn_pieces,
+                     what="more pieces drawn")
+    assert sessions(live_app)[0]["detected_lines"] == noisy
+    expect(viewer.get_by_text(f"{noisy} detected pieces").first).to_be_visible()
+    page.wait_for_timeout(800)
+    screenshot(page, "rho-30")
+
+
+def test_the_near_right_region_lights_up_next_to_a_wall(
+    live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
+) -> None:
+    page, viewer = open_viewer(browser, live_app)
+    session = the_session(live_app)
+    view = live_app.context.hub.view(session.id)
+    assert view is not None
+    session.send(Reset(NEXT_TO_WALL)).result(10)
+    wait_for(lambda: sessions(live_app)[0]["pose"][:2] == [3.0, 4.5], what="the pose")
+    wait_for(lambda: "R9" in view.regions.lit, what="R9 (near right) lit")
+    assert view.regions.lit >= {"R9", "R10"}
+    assert not view.regions.lit & {"R11", "R12", "R13"}  # nothing near in front or left
+    # eq1: bit 6 = tau(R9), bit 10 = tau(R13)
+    expect(viewer.locator('[data-bit="6"][data-on="1"]')).to_be_visible()
+    expect(viewer.locator('[data-bit="10"][data-on="0"]')).to_be_visible()
+    page.wait_for_timeout(1000)
+    screenshot(page, "next-to-wall")
+
+
+def test_training_in_the_background_draws_the_curve(
+    live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
+) -> None:
+    page, viewer = open_viewer(browser, live_app)
+    session = the_session(live_app)
+    controller = live_app.context.hub.controller(session.id)
+    assert controller is not None
+    episodes = viewer.get_by_text("Episodes", exact=True).locator(
+        "xpath=ancestor::*[contains(@class, 'Flex-root')][1]").locator("input").last
+    episodes.fill("200")
+    episodes.press("Enter")
+    viewer.get_by_role("button", name="Train in background").click()
+    wait_for(lambda: len(controller.curve) == 2, timeout=90, what="two test blocks")
+    expect(viewer.get_by_text("200 episodes: success").first).to_be_visible(timeout=20_000)
+    wait_for(lambda: sessions(live_app)[0]["policy"].startswith("trained"), what="adopted")
+    assert [p.episode for p in controller.curve] == [100, 200]
+    assert sessions(live_app)[0]["observations"] > 0
+    viewer.get_by_text("test blocks (greedy, fixed starts)").scroll_into_view_if_needed()
+    page.wait_for_timeout(1500)
+    screenshot(page, "curve")
+
+
+def test_transfer_shows_conf_and_drives_in_the_target_world(
+    live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
+) -> None:
+    page, viewer = open_viewer(browser, live_app)
+    session = the_session(live_app)
+    session.send(Step(1500)).result(30)  # something learned, in learn mode
+    viewer.get_by_role("button", name="Transfer and drive").click()
+    conf = viewer.get_by_text("Conf(π') =").first
+    expect(conf).to_be_visible(timeout=30_000)
+    state = wait_for(lambda: [s for s in sessions(live_app) if s["world"] != "office"],
+                     what="the target world")[0]
+    assert not state["learning"]
+    assert state["policy_kind"] == "rlpr-only"
+    wait_for(lambda: sessions(live_app)[0]["total_steps"] > 1510, what="driving there")
+    conf.scroll_into_view_if_needed()
+    page.wait_for_timeout(1500)
+    screenshot(page, "transferred")

@@ -1,4 +1,5 @@
-"""Scene geometry: the robot frame convention, polygon meshes, the camera, colours."""
+"""Scene geometry: the robot frame convention, polygon meshes, the camera, colours; which
+regions light up, how scans look, the panel's HTML."""
 
 from __future__ import annotations
 
@@ -8,7 +9,27 @@ import numpy as np
 import pytest
 import viser.transforms as vtf
 
-from app.web.scene import CAMERA_FOV, line_colour, polygon_mesh, robot_wxyz, top_down_camera
+from app.web.overlays import (
+    ACTION_COLOURS,
+    DROPPED_COLOUR,
+    NOTHING_COLOUR,
+    UNKNOWN_COLOUR,
+    dashes,
+    lit_regions,
+    map_colours,
+    ray_segments,
+)
+from app.web.panels import bits_html, legend_html, q_bars_html
+from app.web.qmap import QMap
+from app.web.scene import (
+    CAMERA_FOV,
+    landmark_colour,
+    line_colour,
+    polygon_mesh,
+    robot_wxyz,
+    top_down_camera,
+)
+from sim.simulator import Observation
 
 
 @pytest.mark.parametrize("theta", [0.0, 0.7, math.pi / 2, -2.5, math.pi])
@@ -44,3 +65,59 @@ def test_line_colour_undoes_the_srgb_curve() -> None:
     assert line_colour((0, 0, 0)) == (0, 0, 0)
     assert line_colour((255, 255, 255)) == (255, 255, 255)
     assert line_colour((188, 188, 188))[0] == pytest.approx(128, abs=1)
+
+
+# --- overlays and panels ----------------------------------------------------------------
+
+
+def test_tau_prime_lights_both_regions_and_their_boundary() -> None:
+    lit, edges = lit_regions("eq1", 0b1 | 1 << 6)  # tau'(R1) (R2 -> R1) and tau(R9)
+    assert lit == {"R1", "R2", "R9"}
+    assert edges == [0]
+    lit, edges = lit_regions("split", 1 << 2)  # tau'(R3a): R3b -> R3a
+    assert lit == {"R3a", "R3b"} and edges == [2]
+
+
+def test_dropped_scans_are_dashed_and_empty_scans_grey() -> None:
+    obs = Observation(
+        landmarks=np.array([3, -1, -1]), lines_robot=np.zeros((0, 4)),
+        lines_world=np.zeros((0, 4)), ray_ends=np.array([[1.0, 0.0], [0.0, 1.0], [-2.0, 0.0]]),
+        ray_walls=np.array([5, -1, 7]), ray_dropped=np.array([False, False, True]),
+    )
+    rows, colours = ray_segments(np.zeros(2), obs)
+    assert len(rows) == 1 + 1 + len(dashes(np.zeros(2), np.array([-2.0, 0.0]))) > 3
+    assert tuple(colours[0]) == landmark_colour(3)
+    assert tuple(colours[1]) == NOTHING_COLOUR
+    assert {tuple(c) for c in colours[2:]} == {DROPPED_COLOUR}
+    lengths = np.hypot(rows[2:, 2] - rows[2:, 0], rows[2:, 3] - rows[2:, 1])
+    assert lengths.sum() < 2.0  # gaps between the dashes
+
+
+def test_bits_html_marks_exactly_the_set_bits() -> None:
+    text = bits_html("eq1", 0b101, (3, -1))
+    assert text.count('data-on="1"') == 2
+    assert 'data-bit="0" data-on="1"' in text and 'data-bit="2" data-on="1"' in text
+    assert "c = (3, -)" in text
+
+
+def test_q_bars_highlight_the_greedy_action_and_show_grlpr_parts() -> None:
+    fine, coarse = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.6, 0.0])
+    text = q_bars_html(fine, coarse, grlpr=True, action=0)
+    assert 'data-action="1" data-greedy="1"' in text  # 0.4 = -0.2 + 0.6 is the largest
+    assert "coarse" in text
+    assert q_bars_html(fine, coarse, grlpr=False, action=None).count('data-greedy="1"') == 1
+
+
+def test_q_map_colours_unknown_cells_grey() -> None:
+    q_map = QMap(heading=0.0, cell=0.5, centres=np.zeros((3, 2)), greedy=np.array([0, 1, 2]),
+                 max_q=np.array([0.5, -0.5, 0.0]), known=np.array([True, True, False]))
+    actions = map_colours(q_map, "greedy action")
+    assert tuple(actions[0]) == ACTION_COLOURS[0] and tuple(actions[2]) == UNKNOWN_COLOUR
+    values = map_colours(q_map, "max Q")
+    assert values[0, 2] > values[0, 0] and values[1, 0] > values[1, 2]  # blue +, red -
+
+
+def test_the_legend_names_every_landmark() -> None:
+    text = legend_html([0, 1, 12], num_actions=3)
+    assert all(f"{m}</span>" in text for m in (0, 1, 12))
+    assert "lost to sigma" in text and "nothing in range" in text

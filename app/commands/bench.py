@@ -46,6 +46,10 @@ BENCHMARKS: dict[str, Benchmark] = {
         "shapely reference loop, perfect lines, one core"),
     "env_steps_per_s": Benchmark(
         benchmark.env_steps_per_s, "steps/s", "Gymnasium env.step() from Python"),
+    "web": Benchmark(
+        lambda settings: __import__("app.web.benchmark", fromlist=["bench"]).bench(settings),
+        "", "web visualiser: frames/s one client receives at full learning speed, slider-to-"
+        "page latency in Chromium, 20 viewers (shared) and 20 tabs: frames/s and server cores"),
     "train": Benchmark(
         _training, "", "the whole training loop (sim, RLPR, learner, test blocks), office, "
         "GRLPR, 40,000 episodes (--quick: fewer, extrapolated)"),

@@ -13,15 +13,20 @@ import logging
 import secrets
 import threading
 from collections.abc import Callable
-from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from typing import Protocol
 
 import viser
 
-from app.web.controls import ControlPanel, status_markdown
-from app.web.scene import RobotPose, WorldScene
-from app.web.session import Frame, Session
+from app.web.actions import ActionPanel
+from app.web.controller import SessionController
+from app.web.controls import ControlPanel
+from app.web.jobs import JobPool
+from app.web.learner import NEAR_DEPTH
+from app.web.scene import configure_viewer_camera, fit_camera
+from app.web.session import Session
 from app.web.settings import WebSettings
+from app.web.view import SessionView
 from app.web.worlds import WorldView
 
 log = logging.getLogger(__name__)
@@ -33,17 +38,16 @@ class _Removable(Protocol):
     def remove(self) -> None: ...
 
 
-def _publisher(
-    atomic: Callable[[], AbstractContextManager[None]], scene: WorldScene,
-    panel: Callable[[Frame], None],
-) -> Callable[[Frame], None]:
-    def publish(frame: Frame) -> None:
-        x, y, theta = frame.state.pose
-        with atomic():
-            scene.show(RobotPose(x, y, theta), frame.trail)
-            panel(frame)
+@dataclass
+class _Controls:
+    """The steering part of one client's panel."""
 
-    return publish
+    controls: ControlPanel
+    actions: ActionPanel
+
+    def remove(self) -> None:
+        self.controls.remove()
+        self.actions.remove()
 
 
 class SessionHub:
@@ -51,18 +55,25 @@ class SessionHub:
 
     def __init__(
         self, server: viser.ViserServer, world: WorldView, settings: WebSettings,
-        *, on_session_closed: Callable[[str], object] | None = None,
+        *, jobs: JobPool | None = None,
+        on_session_closed: Callable[[str], object] | None = None,
     ) -> None:
         """``on_session_closed(session_id)`` runs after a tab's session is freed (the app
-        cancels that session's background jobs there)."""
+        cancels that session's background jobs there). ``jobs`` runs background training;
+        without it, the pool whose ``cancel_owner`` is ``on_session_closed``, else a pool
+        of the hub's own."""
         self._server = server
         self._on_session_closed = on_session_closed
+        owner = getattr(on_session_closed, "__self__", None)
+        self._own_jobs = jobs is None and not isinstance(owner, JobPool)
+        self.jobs = jobs or (owner if isinstance(owner, JobPool) else JobPool(settings.max_jobs))
         self._world = world
         self._settings = settings
         self._lock = threading.Lock()
         self._sessions: dict[str, Session] = {}
+        self._views: dict[str, tuple[SessionView, SessionController]] = {}
         self._seeds = itertools.count(settings.seed)
-        self._panels: dict[int, ControlPanel] = {}  # per client, per-tab mode or presenter
+        self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._presenter: int | None = None
         self._clients: list[int] = []  # connection order, shared mode
@@ -78,6 +89,18 @@ class SessionHub:
         with self._lock:
             return self._sessions.get(session_id)
 
+    def controller(self, session_id: str) -> SessionController | None:
+        """Training, policies and transfer of a session (for the REST API and tests)."""
+        with self._lock:
+            entry = self._views.get(session_id)
+        return None if entry is None else entry[1]
+
+    def view(self, session_id: str) -> SessionView | None:
+        """What a session draws (tests look at it)."""
+        with self._lock:
+            entry = self._views.get(session_id)
+        return None if entry is None else entry[0]
+
     @property
     def presenter(self) -> int | None:
         return self._presenter
@@ -87,11 +110,35 @@ class SessionHub:
             sessions, self._sessions = list(self._sessions.values()), {}
         for session in sessions:
             session.close()
+        if self._own_jobs:
+            self.jobs.close()
 
     def _new_session(self, session_id: str) -> Session:
         return Session(
             session_id, self._world, seed=next(self._seeds), frame_rate=self._settings.frame_rate
         )
+
+    def _attach(self, session: Session, scene: viser.SceneApi, gui: viser.GuiApi,
+                atomic: Callable[[], object], on_world: Callable[[WorldView], None],
+                ) -> tuple[SessionView, SessionController]:
+        view = SessionView(scene, gui, self._world, session.config, atomic,  # type: ignore[arg-type]
+                           variant=session.state.variant, near_depth=NEAR_DEPTH,
+                           on_world=on_world)
+        controller = SessionController(session, self.jobs, self._settings.data_dir, view.info)
+        session.set_publisher(view.publish)
+        with self._lock:
+            self._sessions[session.id] = session
+            self._views[session.id] = (view, controller)
+        return view, controller
+
+    def _controls(self, gui: viser.GuiApi, session: Session, view: SessionView,
+                  controller: SessionController) -> _Controls:
+        controls = ControlPanel(gui, session.send, session.state, with_status=False,
+                                worlds=controller)
+        actions = ActionPanel(gui, session.send, controller, view.options, view.info,
+                              session.state.world)
+        view.followers[:] = [controls.show]
+        return _Controls(controls, actions)
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
@@ -104,8 +151,10 @@ class SessionHub:
         if self._settings.shared:
             self._disconnect_shared(client)
             return
+        session_id = f"tab-{client.client_id}"
         with self._lock:
-            session = self._sessions.pop(f"tab-{client.client_id}", None)
+            session = self._sessions.pop(session_id, None)
+            self._views.pop(session_id, None)
             self._panels.pop(client.client_id, None)
         if session is not None:
             session.close()
@@ -115,25 +164,25 @@ class SessionHub:
     # --- per-tab mode ------------------------------------------------------------------
     def _connect_tab(self, client: viser.ClientHandle) -> None:
         session = self._new_session(f"tab-{client.client_id}")
-        scene = WorldScene(client.scene, self._world, robot_radius=session.config.robot_radius)
-        panel = ControlPanel(client.gui, session.send)
-        session.set_publisher(_publisher(client.atomic, scene, lambda f: panel.show(f.state)))
+        view, controller = self._attach(session, client.scene, client.gui, client.atomic,
+                                        lambda w: fit_camera(client.camera, w.arrays.bounds))
+        panel = self._controls(client.gui, session, view, controller)
         with self._lock:
-            self._sessions[session.id] = session
             self._panels[client.client_id] = panel
         session.start()
 
     # --- shared mode -------------------------------------------------------------------
     def _start_shared(self) -> None:
         session = self._new_session(SHARED_SESSION_ID)
-        radius = session.config.robot_radius
-        scene = WorldScene(self._server.scene, self._world, robot_radius=radius)
-        status = self._server.gui.add_markdown("starting…", order=-1)
-        session.set_publisher(_publisher(
-            self._server.atomic, scene, lambda f: setattr(status, "content", _shared_status(f))
-        ))
-        self._sessions[session.id] = session
+        view, _ = self._attach(session, self._server.scene, self._server.gui,
+                               self._server.atomic, self._fit_all_cameras)
+        view.info.status.content = "**Shared session** · starting…"
         session.start()
+
+    def _fit_all_cameras(self, world: WorldView) -> None:
+        configure_viewer_camera(self._server, world.arrays.bounds)
+        for client in self._server.get_clients().values():
+            fit_camera(client.camera, world.arrays.bounds)
 
     def _connect_shared(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -160,6 +209,7 @@ class SessionHub:
 
     def _make_presenter(self, client: viser.ClientHandle) -> None:
         session = self._sessions[SHARED_SESSION_ID]
+        view, controller = self._views[SHARED_SESSION_ID]
         with self._lock:
             previous = self._presenter
             self._presenter = client.client_id
@@ -172,15 +222,15 @@ class SessionHub:
             old_client = self._server.get_clients().get(previous)
             if old_client is not None:
                 self._add_viewer_widgets(old_client)
-        panel = ControlPanel(client.gui, session.send, with_status=False)
+        panel = self._controls(client.gui, session, view, controller)
         with self._lock:
             self._panels[client.client_id] = panel
         log.info("client %s is the presenter", client.client_id)
 
     def _add_viewer_widgets(self, client: viser.ClientHandle) -> None:
-        note = client.gui.add_markdown("Viewing the presenter's session.", order=0)
-        token = client.gui.add_text("Presenter token", "", order=1)
-        button = client.gui.add_button("Become presenter", order=2)
+        note = client.gui.add_markdown("Viewing the presenter's session.", order=-1)
+        token = client.gui.add_text("Presenter token", "", order=-0.9)
+        button = client.gui.add_button("Become presenter", order=-0.8)
 
         def take_over(_: viser.GuiEvent) -> None:
             if secrets.compare_digest(token.value.strip(), self._settings.presenter_token):
@@ -191,7 +241,3 @@ class SessionHub:
         button.on_click(take_over)
         with self._lock:
             self._viewer_widgets[client.client_id] = [note, token, button]
-
-
-def _shared_status(frame: Frame) -> str:
-    return "**Shared session** · " + status_markdown(frame.state)

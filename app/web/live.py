@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 
 import uvicorn
 from fastapi import FastAPI
@@ -15,6 +16,15 @@ from fastapi import FastAPI
 from app.web.context import WebContext
 from app.web.main import create_app
 from app.web.settings import WebSettings
+
+CHROMIUM = Path("/usr/bin/chromium")
+"""Debian's Chromium, what the browser tests and the latency benchmark drive."""
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--disable-quic", "--no-first-run", "--disable-background-networking",
+    "--disable-component-update", "--disable-sync",
+]
+"""Software WebGL, nothing that reaches the internet (see shared/notes/viser-facts.md)."""
 
 
 @dataclass(frozen=True)

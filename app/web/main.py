@@ -41,7 +41,7 @@ def start_context(settings: WebSettings, world: WorldView) -> WebContext:
         server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
     configure_viewer(server, world.arrays.bounds)
     jobs = JobPool(settings.max_jobs)
-    hub = SessionHub(server, world, settings, on_session_closed=jobs.cancel_owner)
+    hub = SessionHub(server, world, settings, jobs=jobs, on_session_closed=jobs.cancel_owner)
     server.on_client_connect(hub.on_connect)
     server.on_client_disconnect(hub.on_disconnect)
     return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs)

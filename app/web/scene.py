@@ -85,12 +85,7 @@ def configure_viewer(server: viser.ViserServer, bounds: np.ndarray) -> None:
     No shadows and no environment map: the scene is flat, the map only washes out the
     translucent regions, and software WebGL (SwiftShader, the browser tests) renders it slowly.
     """
-    position, look_at = top_down_camera(bounds)
-    camera = server.initial_camera
-    camera.position = tuple(position)
-    camera.look_at = tuple(look_at)
-    camera.up = (0.0, 1.0, 0.0)
-    camera.fov = CAMERA_FOV
+    configure_viewer_camera(server, bounds)
     server.scene.configure_default_lights(cast_shadow=False)
     server.scene.configure_environment_map(None)
     server.gui.configure_theme(
@@ -98,6 +93,26 @@ def configure_viewer(server: viser.ViserServer, bounds: np.ndarray) -> None:
         brand_color=(40, 90, 160),
     )
     server.gui.main_panel.dock_right()
+
+
+def configure_viewer_camera(server: viser.ViserServer, bounds: np.ndarray) -> None:
+    """The camera new clients start with: straight down at ``bounds``."""
+    position, look_at = top_down_camera(bounds)
+    camera = server.initial_camera
+    camera.position = tuple(position)
+    camera.look_at = tuple(look_at)
+    camera.up = (0.0, 1.0, 0.0)
+    camera.fov = CAMERA_FOV
+
+
+def fit_camera(camera: viser.CameraHandle, bounds: np.ndarray) -> None:
+    """Point one client's camera straight down at ``bounds`` (position, then look_at, then up:
+    setting the position moves look_at)."""
+    position, look_at = top_down_camera(bounds)
+    camera.position = tuple(position)
+    camera.look_at = tuple(look_at)
+    camera.up_direction = (0.0, 1.0, 0.0)
+    camera.fov = CAMERA_FOV
 
 
 @dataclass(frozen=True)
@@ -108,10 +123,13 @@ class RobotPose:
 
 
 class WorldScene:
-    """Draws one world on a scene (``server.scene`` or one client's ``client.scene``)."""
+    """Draws one world on a scene (``server.scene`` or one client's ``client.scene``):
+    grid, start regions, goal, walls by landmark, the robot frame and the episode's trail."""
 
     def __init__(self, scene: viser.SceneApi, world: WorldView, robot_radius: float) -> None:
         self._scene = scene
+        self._world_nodes: list[viser.SceneNodeHandle] = []
+        self.world = world
         self._draw_world(world)
         self.robot = scene.add_frame("/robot", show_axes=False)
         scene.add_cylinder(
@@ -130,26 +148,37 @@ class WorldScene:
             thickness=0.03, visible=False,
         )
 
+    def set_world(self, world: WorldView) -> None:
+        """Replace the drawing of the world (the robot and trail stay)."""
+        if world is self.world:
+            return
+        for node in self._world_nodes:
+            node.remove()
+        self._world_nodes = []
+        self.world = world
+        self._draw_world(world)
+
     def _draw_world(self, world: WorldView) -> None:
         arrays = world.arrays
         xmin, ymin, xmax, ymax = arrays.bounds
-        self._scene.add_grid(
+        add = self._world_nodes.append
+        add(self._scene.add_grid(
             "/world/grid", width=float(xmax - xmin), height=float(ymax - ymin), plane="xy",
             position=((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), cell_size=0.5,
             section_size=1.0, cell_color=(232, 232, 232), section_color=(200, 200, 200),
             shadow_opacity=0.0,
-        )
+        ))
         for index, region in enumerate(world.start_regions):
             vertices, faces = polygon_mesh(region, _START_Z)
-            self._scene.add_mesh_simple(
+            add(self._scene.add_mesh_simple(
                 f"/world/start/{index}", vertices, faces, color=START_COLOUR, opacity=0.18,
                 side="double", cast_shadow=False, receive_shadow=False,
-            )
+            ))
         vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
-        self._scene.add_mesh_simple(
+        add(self._scene.add_mesh_simple(
             "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="double",
             cast_shadow=False, receive_shadow=False,
-        )
+        ))
         points = np.zeros((len(arrays.walls), 2, 3), dtype=np.float32)
         points[:, 0, :2] = arrays.walls[:, :2]
         points[:, 1, :2] = arrays.walls[:, 2:]
@@ -157,20 +186,28 @@ class WorldScene:
         colours = np.array(
             [line_colour(landmark_colour(int(m))) for m in arrays.landmarks], dtype=np.uint8
         )
-        self._scene.add_line_segments(
+        add(self._scene.add_line_segments(
             "/world/walls", points, np.repeat(colours[:, None, :], 2, axis=1), thickness=0.12
-        )
+        ))
 
     def show(self, pose: RobotPose, trail: np.ndarray) -> None:
         """Move the robot; ``trail`` (k, 2) is the episode's path so far."""
         self.robot.position = (pose.x, pose.y, 0.0)
         self.robot.wxyz = robot_wxyz(pose.theta)
-        if len(trail) >= 2:
-            segments = np.zeros((len(trail) - 1, 2, 3), dtype=np.float32)
-            segments[:, 0, :2] = trail[:-1]
-            segments[:, 1, :2] = trail[1:]
-            segments[:, :, 2] = _TRAIL_Z
+        segments = trail_segments(trail, _TRAIL_Z)
+        if len(segments):
             self._trail.points = segments
             self._trail.visible = True
         else:
             self._trail.visible = False
+
+
+def trail_segments(trail: np.ndarray, z: float) -> np.ndarray:
+    """(k - 1, 2, 3) float32 segments joining consecutive points of a (k, 2) path."""
+    if len(trail) < 2:
+        return np.zeros((0, 2, 3), np.float32)
+    segments = np.zeros((len(trail) - 1, 2, 3), dtype=np.float32)
+    segments[:, 0, :2] = trail[:-1]
+    segments[:, 1, :2] = trail[1:]
+    segments[:, :, 2] = z
+    return segments

@@ -1,9 +1,10 @@
-"""One session = one world, one robot (and later one learner), owned by one thread.
+"""One session = one world, one robot and its learner, owned by one thread.
 
-GUI callbacks and REST handlers never touch the simulator: they :meth:`Session.send` a
-command and get a future of the resulting :class:`SessionState`. The session thread steps
-the simulator as fast as the chosen speed asks and publishes visual frames at most
-``frame_rate`` times per second of wall clock, whatever the simulation speed.
+GUI callbacks and REST handlers never touch the learner: they :meth:`Session.send` a
+command (:mod:`app.web.commands`) and get a future of the resulting :class:`SessionState`.
+The session thread steps the learner (a :class:`rlpr.live.LiveAgent`: Q(lambda) in learn
+mode, greedy in test mode) as fast as the chosen speed asks and publishes visual frames at
+most ``frame_rate`` times per second of wall clock, whatever the simulation speed.
 """
 
 from __future__ import annotations
@@ -15,57 +16,48 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from app.web.commands import (
+    AdoptPolicy,
+    Call,
+    Command,
+    Pause,
+    Play,
+    Reset,
+    SetConfig,
+    SetLearnConfig,
+    SetLearning,
+    SetSpeed,
+    SetVariant,
+    SetView,
+    SetWorld,
+    Step,
+)
+from app.web.learner import Learner, policy_kind
+from app.web.qmap import QMap, compute_q_map
 from app.web.worlds import WorldView
-from sim.config import FORWARD, RUNNING, STATUS_NAMES, TURN_LEFT, TURN_RIGHT, SimConfig
-from sim.simulator import Simulator
+from rlpr.live import StepInfo
+from rlpr.qlambda import LearnConfig
+from rlpr.regions import Variant
+from sim.config import RUNNING, STATUS_NAMES, SimConfig
+from sim.simulator import Observation
+
+__all__ = [
+    "AdoptPolicy", "Command", "Frame", "Pause", "Play", "Reset", "Session", "SessionState",
+    "SetConfig", "SetLearnConfig", "SetLearning", "SetSpeed", "SetVariant", "SetView",
+    "SetWorld", "Step",
+]
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 MAX_TRAIL = 2000
 _BURST_SECONDS = 0.02  # longest stretch of unthrottled stepping between queue checks
-
-
-@dataclass(frozen=True)
-class Play:
-    """Run continuously at the session's speed."""
-
-
-@dataclass(frozen=True)
-class Pause:
-    """Stop running; single steps still work."""
-
-
-@dataclass(frozen=True)
-class Step:
-    """Take ``count`` steps now (a finished episode is reset first)."""
-
-    count: int = 1
-
-
-@dataclass(frozen=True)
-class Reset:
-    """Start a new episode from a random start."""
-
-
-@dataclass(frozen=True)
-class SetSpeed:
-    """Steps per second while playing; None = as fast as possible."""
-
-    steps_per_second: float | None
-
-
-@dataclass(frozen=True)
-class SetConfig:
-    """Use a new simulator config from the next step on (rho, sigma, ...)."""
-
-    config: SimConfig
-
-
-Command = Play | Pause | Step | Reset | SetSpeed | SetConfig
+_Q_MAP_REFRESH = 2.0  # s between Q-map recomputations while the table changes
 
 
 class SessionState(BaseModel):
@@ -85,31 +77,42 @@ class SessionState(BaseModel):
     playing: bool
     steps_per_second: float | None
     frames: int  # visual frames published
+    learning: bool  # learn mode (epsilon-greedy, updates) or greedy test mode
+    variant: str
+    policy: str  # where the table came from ("new learner", "trained 200 episodes", ...)
+    policy_kind: str  # tabular / grlpr / rlpr-only
+    observations: int  # rows of the Q table
+    goals: int  # episodes of this learner that reached the goal (live, not background)
+    collisions: int
+    detected_lines: int  # pieces the line detection reports now
+    sim: SimConfig
+    learn: LearnConfig
 
 
 @dataclass(frozen=True)
 class Frame:
-    """What a view draws: the state plus the episode's path."""
+    """What the views draw: the state, the episode's path and what the robot perceives."""
 
     state: SessionState
     trail: np.ndarray = field(repr=False)  # (k, 2)
+    world: WorldView = field(repr=False)
+    variant: Variant = "eq1"
+    observation: Observation | None = field(default=None, repr=False)
+    rlpr: int = 0  # psi_r of the current observation
+    q_fine: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    q_coarse: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    grlpr: bool = False
+    last: StepInfo | None = field(default=None, repr=False)  # the step just taken
+    heat: np.ndarray | None = field(default=None, repr=False)  # (m, 3) x, y, trace value
+    q_map: QMap | None = field(default=None, repr=False)  # only when it changed
+    view: SetView = field(default_factory=SetView)  # which teaching views are on
 
 
 Publisher = Callable[[Frame], None]
 
 
-class RandomWalk:
-    """Placeholder driver until the learner exists: mostly forward, sometimes a turn."""
-
-    def __init__(self, seed: int) -> None:
-        self._rng = np.random.default_rng(seed)
-
-    def choose(self) -> int:
-        return int(self._rng.choice([FORWARD, TURN_LEFT, TURN_RIGHT], p=[0.6, 0.2, 0.2]))
-
-
 class Session:
-    """Owns a simulator in its own thread; everything else talks to it through commands."""
+    """Owns a learner in its own thread; everything else talks to it through commands."""
 
     def __init__(
         self,
@@ -117,15 +120,16 @@ class Session:
         world: WorldView,
         *,
         config: SimConfig | None = None,
+        learn: LearnConfig | None = None,
+        variant: Variant = "eq1",
         seed: int = 0,
         frame_rate: float = 30.0,
         publish: Publisher | None = None,
     ) -> None:
         self.id = session_id
-        self.world = world
-        self._config = config or SimConfig()
-        self._sim = Simulator(world.world, self._config, seed)
-        self._driver = RandomWalk(seed + 1)
+        self._seed = seed
+        self._learner = Learner.create(world, config or SimConfig(), learn or LearnConfig(),
+                                       variant=variant, seed=seed)
         self._publish = publish
         self._frame_interval = 1.0 / frame_rate
         self._queue: queue.Queue[tuple[Command, Future[SessionState]] | None] = queue.Queue()
@@ -133,14 +137,16 @@ class Session:
         self._closed = False
         self._playing = False
         self._speed: float | None = 10.0
-        self._status = RUNNING
-        self._episode = 0
         self._return = 0.0
         self._total = 0
         self._frames = 0
-        self._trail: list[tuple[float, float]] = []
         self._play_origin = 0.0
         self._play_done = 0
+        self._view = SetView()
+        self._map: QMap | None = None
+        self._map_sent = True
+        self._map_stamp: tuple[Any, ...] = ()
+        self._map_time = 0.0
         self._new_episode()
         self._state = self._snapshot()
         self._thread = threading.Thread(target=self._run, name=f"session-{session_id}", daemon=True)
@@ -167,9 +173,21 @@ class Session:
                 self._queue.put((command, future))
         return future
 
+    def call(self, fn: Callable[[Learner], T]) -> Future[T]:
+        """Run ``fn(learner)`` in the session thread, between two steps."""
+        result: Future[T] = Future()
+        if self.send(Call(fn, result)).cancelled():
+            result.cancel()
+        return result
+
+    @property
+    def world(self) -> WorldView:
+        return self._learner.world
+
     @property
     def config(self) -> SimConfig:
-        return self._config
+        """The simulator config in use (the state's copy: safe from any thread)."""
+        return self.state.sim
 
     def set_publisher(self, publish: Publisher) -> None:
         """Where frames go; set before :meth:`start`."""
@@ -195,7 +213,7 @@ class Session:
                     break
                 dirty |= self._apply(*item)
             if self._playing:
-                dirty |= self._play()
+                dirty |= self._play(next_frame)
             now = time.monotonic()
             if dirty and now >= next_frame:
                 self._emit_frame()
@@ -222,6 +240,8 @@ class Session:
             log.exception("session %s: %r failed", self.id, command)
             self._playing = False
             future.set_exception(error)
+            if isinstance(command, Call):
+                command.result.set_exception(error)
             return True
         state = self._snapshot()
         with self._lock:
@@ -239,24 +259,70 @@ class Session:
             case Step(count=count):
                 for _ in range(max(0, count)):
                     self._advance()
-            case Reset():
-                self._new_episode()
+            case Reset(pose=pose):
+                self._new_episode(pose)
             case SetSpeed(steps_per_second=speed):
                 self._speed = None if speed is None else max(0.1, float(speed))
                 self._restart_clock()
+            case SetView():
+                if command.q_map and not self._view.q_map:
+                    self._map = None  # the view was off: draw it anew
+                self._view = command
+            case Call(fn=fn, result=result):
+                result.set_result(fn(self._learner))
+            case _:
+                self._execute_learner(command)
+
+    def _execute_learner(self, command: Command) -> None:
+        agent = self._learner.agent
+        match command:
             case SetConfig(config=config):
-                self._config = config
-                self._sim.set_config(config)
+                agent.set_sim_config(config)
+            case SetLearnConfig(config=learn):
+                agent.set_learn_config(learn)
+            case SetLearning(learning=learning):
+                agent.learning = learning
+            case SetVariant(variant=variant):
+                if variant != self._learner.variant:
+                    self._replace_learner(self._learner.world, variant, None, "new learner")
+            case SetWorld(world=world):
+                self._replace_learner(world, self._learner.variant, agent.table,
+                                      self._learner.label)
+            case AdoptPolicy():
+                self._adopt(command)
+
+    def _replace_learner(self, world: WorldView, variant: Variant, table: Any, label: str) -> None:
+        old = self._learner.agent
+        self._seed += 1000
+        self._learner = Learner.create(world, old.sim.config, old.learn, variant=variant,
+                                       seed=self._seed, table=table, label=label)
+        self._learner.agent.learning = old.learning
+        self._learner.agent.episode = old.episode
+        self._new_episode()
+
+    def _adopt(self, command: AdoptPolicy) -> None:
+        old = self._learner.agent
+        learn = old.learn.model_copy(update={"grlpr": command.grlpr})
+        self._seed += 1000
+        self._learner = Learner.create(self._learner.world, old.sim.config, learn,
+                                       variant=command.variant, seed=self._seed,
+                                       table=command.table, label=command.label)
+        agent = self._learner.agent
+        agent.learning = old.learning if command.learning is None else command.learning
+        agent.episode = old.episode
+        self._new_episode()
 
     def _restart_clock(self) -> None:
         self._play_origin, self._play_done = time.monotonic(), 0
 
-    def _play(self) -> bool:
-        """Take the steps that are due; True if anything changed."""
+    def _play(self, next_frame: float) -> bool:
+        """Take the steps that are due; True if anything changed. Flat out, a burst ends
+        when a command waits, after _BURST_SECONDS, or when the next frame is due."""
         start = time.monotonic()
         if self._speed is None:
             taken = 0
-            while self._queue.empty() and time.monotonic() - start < _BURST_SECONDS:
+            end = min(start + _BURST_SECONDS, max(next_frame, start + 0.001))
+            while self._queue.empty() and time.monotonic() < end:
                 self._advance()
                 taken += 1
             return taken > 0
@@ -270,41 +336,76 @@ class Session:
         return due > 0
 
     def _advance(self) -> None:
-        if self._status != RUNNING:
+        if not self._learner.agent.episode_open:
             self._new_episode()
             return
-        outcome = self._sim.step(self._driver.choose())
-        self._status = int(outcome.status)
-        self._return += float(outcome.reward)
+        info = self._learner.step(MAX_TRAIL)
+        self._return += float(info.reward)
         self._total += 1
-        pose = self._sim.pose
-        self._trail.append((float(pose[0]), float(pose[1])))
-        if len(self._trail) > MAX_TRAIL:
-            del self._trail[: len(self._trail) - MAX_TRAIL]
 
-    def _new_episode(self) -> None:
-        self._sim.reset()
-        self._episode += 1
-        self._status = RUNNING
+    def _new_episode(self, pose: tuple[float, float, float] | None = None) -> None:
+        self._learner.start_episode(pose)
         self._return = 0.0
-        pose = self._sim.pose
-        self._trail = [(float(pose[0]), float(pose[1]))]
 
     def _snapshot(self) -> SessionState:
-        x, y, theta = (float(v) for v in self._sim.pose)
+        learner = self._learner
+        agent = learner.agent
+        last = learner.last
+        status = RUNNING if last is None or agent.episode_open else last.status
         return SessionState(
             id=self.id,
-            world=self.world.name,
-            world_source=self.world.source,
-            pose=(x, y, theta),
-            steps=int(self._sim.steps),
-            episode=self._episode,
-            status=STATUS_NAMES[self._status],
+            world=learner.world.name,
+            world_source=learner.world.source,
+            pose=learner.pose,
+            steps=int(agent.sim.steps),
+            episode=agent.episode,
+            status=STATUS_NAMES[status],
             episode_return=self._return,
             total_steps=self._total,
             playing=self._playing,
             steps_per_second=self._speed,
             frames=self._frames,
+            learning=agent.learning,
+            variant=learner.variant,
+            policy=learner.label,
+            policy_kind=policy_kind(agent.table, agent.learn.grlpr),
+            observations=agent.table.num_rows,
+            goals=learner.goals,
+            collisions=learner.collisions,
+            detected_lines=int(agent.sim.num_lines),
+            sim=agent.sim.config,
+            learn=agent.learn,
+        )
+
+    # --- frames ------------------------------------------------------------------------
+    def _refresh_q_map(self) -> None:
+        view, agent = self._view, self._learner.agent
+        if not view.q_map:
+            return
+        stamp = (view.q_map_heading, self._learner.world.name, id(agent.table),
+                 agent.learn.grlpr, self._learner.variant)
+        now = time.monotonic()
+        changed = stamp != self._map_stamp
+        stale = agent.learning and now - self._map_time > _Q_MAP_REFRESH
+        if self._map is not None and not changed and not stale:
+            return
+        self._map = compute_q_map(self._learner, view.q_map_heading)
+        self._map_stamp, self._map_time, self._map_sent = stamp, now, False
+
+    def _frame(self, state: SessionState) -> Frame:
+        learner = self._learner
+        fine, coarse = learner.current_q()
+        self._refresh_q_map()
+        q_map = None
+        if not self._map_sent:
+            q_map, self._map_sent = self._map, True
+        return Frame(
+            state=state, trail=np.asarray(learner.trail, dtype=np.float64),
+            world=learner.world, variant=learner.variant, observation=learner.observation(),
+            rlpr=learner.current_rlpr(), q_fine=fine, q_coarse=coarse,
+            grlpr=learner.agent.learn.grlpr, last=learner.last,
+            heat=learner.trace_heat() if self._view.traces else None, q_map=q_map,
+            view=self._view,
         )
 
     def _emit_frame(self) -> None:
@@ -315,7 +416,7 @@ class Session:
         if self._publish is None:
             return
         try:
-            self._publish(Frame(state=state, trail=np.asarray(self._trail, dtype=np.float64)))
+            self._publish(self._frame(state))
         except Exception:
             log.exception("session %s: publishing a frame failed", self.id)
 
@@ -327,3 +428,6 @@ class Session:
                 return
             if item is not None:
                 item[1].cancel()
+                if isinstance(item[0], Call):
+                    item[0].result.cancel()
+

@@ -1,0 +1,122 @@
+"""The commands a :class:`~app.web.session.Session` thread applies, in the order they arrive.
+
+Everything that changes a session goes through one of these: GUI callbacks and REST handlers
+build a command and ``session.send`` it; the session thread applies it before its next step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from app.web.worlds import WorldView
+from rlpr.qlambda import LearnConfig
+from rlpr.qtable import QTable
+from rlpr.regions import Variant
+from sim.config import SimConfig
+
+
+@dataclass(frozen=True)
+class Play:
+    """Run continuously at the session's speed."""
+
+
+@dataclass(frozen=True)
+class Pause:
+    """Stop running; single steps still work."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """Take ``count`` steps now (a finished episode is reset first)."""
+
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Start a new episode, at ``pose`` (x, y, theta) or a random start."""
+
+    pose: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    """Steps per second while playing; None = as fast as possible."""
+
+    steps_per_second: float | None
+
+
+@dataclass(frozen=True)
+class SetConfig:
+    """Use a new simulator config from the next step on (rho, sigma, ...)."""
+
+    config: SimConfig
+
+
+@dataclass(frozen=True)
+class SetLearnConfig:
+    """New learning parameters (epsilon, alpha, gamma, lambda, GRLPR) from the next step on."""
+
+    config: LearnConfig
+
+
+@dataclass(frozen=True)
+class SetLearning:
+    """True: learn mode (epsilon-greedy, Q(lambda) updates); False: greedy test mode."""
+
+    learning: bool
+
+
+@dataclass(frozen=True)
+class SetVariant:
+    """Another RLPR variant: a new, empty learner."""
+
+    variant: Variant
+
+
+@dataclass(frozen=True)
+class SetWorld:
+    """Another world: a new simulator; the learner's table is kept (it fits any world)."""
+
+    world: WorldView
+
+
+@dataclass(frozen=True)
+class AdoptPolicy:
+    """Drive with ``table`` from now on (trained in the background, loaded, transferred).
+
+    The session takes ownership: nobody else may touch ``table`` afterwards. ``learning``
+    None keeps the current mode.
+    """
+
+    table: QTable
+    variant: Variant
+    grlpr: bool
+    label: str
+    learning: bool | None = None
+
+
+@dataclass(frozen=True)
+class SetView:
+    """Which teaching views the frames carry (they cost time in the session thread)."""
+
+    q_map: bool = False
+    q_map_heading: float = 0.0  # rad, world frame
+    traces: bool = False
+
+
+@dataclass(frozen=True)
+class Call:
+    """Run ``fn(learner)`` in the session thread (a consistent look at the learner); the
+    command's future still gets the state, ``result`` gets what ``fn`` returned."""
+
+    fn: Callable[[Any], Any]
+    result: Any  # concurrent.futures.Future
+
+
+Command = (
+    Play | Pause | Step | Reset | SetSpeed | SetConfig | SetLearnConfig | SetLearning
+    | SetVariant | SetWorld | AdoptPolicy | SetView | Call
+)

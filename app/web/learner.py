@@ -1,0 +1,161 @@
+"""The learner a session drives: a :class:`rlpr.live.LiveAgent` plus what the views need.
+
+Only the session thread touches a :class:`Learner`. Everything that leaves it (snapshots for
+background training, saving, transfer; frames for the views) is a copy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.web.worlds import WorldView
+from rlpr.kernels import rlpr_code
+from rlpr.live import LiveAgent, StepInfo
+from rlpr.qlambda import LearnConfig
+from rlpr.qtable import EMPTY, QTable, find
+from rlpr.regions import Variant
+from sim.config import RUNNING, SimConfig
+from sim.simulator import Observation
+
+NEAR_DEPTH = 0.5  # [choice] as in TrainConfig
+
+
+def copy_table(table: QTable) -> QTable:
+    """A deep copy (the table is a named tuple of numpy arrays)."""
+    return QTable(*(np.array(part, copy=True) for part in table))
+
+
+def policy_kind(table: QTable, grlpr: bool) -> str:
+    """tabular / grlpr / rlpr-only (an empty table whose init holds a transferred Q')."""
+    if table.num_rows == 0 and np.any(table.init != 0):
+        return "rlpr-only"
+    return "grlpr" if grlpr else "tabular"
+
+
+@dataclass(frozen=True)
+class LearnerSnapshot:
+    """A consistent copy of a session's learner, safe to use in any thread."""
+
+    world: WorldView
+    table: QTable
+    variant: Variant
+    sim: SimConfig
+    learn: LearnConfig
+    near_depth: float
+    episodes: int  # episodes the live learner has run
+    label: str  # where the table came from
+
+    @property
+    def kind(self) -> str:
+        return policy_kind(self.table, self.learn.grlpr)
+
+
+@dataclass
+class TrailStep:
+    """One step of the episode: where the action was chosen, the observation key, the action."""
+
+    x: float
+    y: float
+    key: tuple[int, ...]  # landmark ids then psi_r
+    action: int
+
+
+@dataclass
+class Learner:
+    """A LiveAgent in one world, with the episode's trail and a few tallies."""
+
+    world: WorldView
+    agent: LiveAgent
+    label: str = "new learner"
+    last: StepInfo | None = None
+    trail: list[tuple[float, float]] = field(default_factory=list)
+    steps: list[TrailStep] = field(default_factory=list)
+    goals: int = 0
+    collisions: int = 0
+
+    @classmethod
+    def create(cls, world: WorldView, sim: SimConfig, learn: LearnConfig, *, variant: Variant,
+               seed: int, table: QTable | None = None, label: str = "new learner") -> Learner:
+        agent = LiveAgent(world.world, sim, learn, variant=variant, near_depth=NEAR_DEPTH,
+                          seed=seed, table=table)
+        return cls(world=world, agent=agent, label=label)
+
+    # --- episodes ----------------------------------------------------------------------
+    def start_episode(self, pose: tuple[float, float, float] | None = None) -> None:
+        self.agent.start_episode(pose)
+        self.last = None
+        x, y, _ = self.pose
+        self.trail = [(x, y)]
+        self.steps = []
+
+    def step(self, max_trail: int) -> StepInfo:
+        """One action (a new episode first if the last one ended)."""
+        if not self.agent.episode_open:
+            self.start_episode()
+        x, y, _ = self.pose
+        info = self.agent.step()
+        self.last = info
+        self.steps.append(TrailStep(x, y, (*info.landmarks, info.rlpr), info.action))
+        nx, ny, _ = self.pose
+        self.trail.append((nx, ny))
+        if len(self.trail) > max_trail:
+            del self.trail[: len(self.trail) - max_trail]
+            del self.steps[: len(self.steps) - max_trail]
+        if info.status != RUNNING:
+            self.goals += info.status == 1
+            self.collisions += info.status == 2
+        return info
+
+    # --- what the views show -----------------------------------------------------------
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        x, y, theta = (float(v) for v in self.agent.sim.pose)
+        return x, y, theta
+
+    @property
+    def variant(self) -> Variant:
+        return self.agent.variant
+
+    def observation(self) -> Observation:
+        return self.agent.sim.observe()
+
+    def current_rlpr(self) -> int:
+        """psi_r of the lines the robot detects now."""
+        sim, rp = self.agent.sim, self.agent.repr
+        return int(rlpr_code(sim.buffers.lines, sim.num_lines, rp.split, rp.box_half_size,
+                             rp.near_depth))
+
+    def current_q(self) -> tuple[np.ndarray, np.ndarray]:
+        """(fine, coarse) Q of the observation the next action is chosen in; after an
+        episode's last step, the values of its last observation."""
+        if not self.agent.episode_open and self.last is not None:
+            return self.last.q_fine.copy(), self.last.q_coarse.copy()
+        return self.agent.current_q()
+
+    def trace_heat(self) -> np.ndarray:
+        """(m, 3) rows (x, y, e) of the trail steps whose (observation, action) has a live
+        eligibility trace, e its value."""
+        traces, table = self.agent.traces, self.agent.table
+        n = int(traces.length[0])
+        if n == 0 or not self.steps:
+            return np.zeros((0, 3))
+        live = {(int(r), int(a)): float(v) for r, a, v in
+                zip(traces.row[:n], traces.action[:n], traces.value[:n], strict=True)}
+        rows: list[tuple[float, float, float]] = []
+        key = np.zeros(len(self.steps[0].key), np.int32)
+        for step in self.steps:
+            key[:] = step.key
+            row = int(find(table, key))
+            if row != EMPTY and (row, step.action) in live:
+                rows.append((step.x, step.y, live[(row, step.action)]))
+        return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+
+    def snapshot(self) -> LearnerSnapshot:
+        a = self.agent
+        return LearnerSnapshot(
+            world=self.world, table=copy_table(a.table), variant=self.variant,
+            sim=a.sim.config, learn=a.learn, near_depth=NEAR_DEPTH, episodes=a.episode,
+            label=self.label,
+        )

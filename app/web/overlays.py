@@ -1,0 +1,270 @@
+"""What the robot perceives and the teaching views, drawn over the world.
+
+* :class:`PerceptionView`: the pieces the noisy line detection reports (dark, over the true
+  walls) and the landmark scans, coloured by the landmark they report (grey: nothing in
+  range; dashed: a scan lost to sigma).
+* :class:`RegionsView`: the RLPR regions as translucent polygons under ``/robot`` (so in the
+  robot frame), lit when their bit is on; tau' bits light the boundary between their two
+  regions (red) and both regions.
+* :class:`QMapView`: greedy action or max Q per grid cell for one heading.
+* :class:`TraceView`: live eligibility traces as heat along the trail.
+
+Every update sends only what changed.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import viser
+
+from app.web.qmap import QMap
+from app.web.scene import landmark_colour, line_colour, polygon_mesh
+from rlpr.regions import NEAR, RegionConfig, Variant, boundary_segments, regions, tau_prime_pairs
+from sim.simulator import Observation
+
+_LINES_Z, _RAYS_Z, _RING_Z, _NEAR_Z, _EDGE_Z, _MAP_Z, _HEAT_Z = (
+    0.045, 0.035, 0.014, 0.016, 0.018, 0.012, 0.04)
+PIECE_COLOUR = (25, 25, 25)
+NOTHING_COLOUR = (175, 175, 175)
+DROPPED_COLOUR = (60, 60, 60)
+DASH, GAP = 0.12, 0.10
+DISPLAY_EXTENT = 1.6  # m: ring regions drawn cut here (they reach the 4 m line range)
+RING_OFF, RING_ON = ((150, 160, 185), 0.05), ((40, 110, 220), 0.22)
+NEAR_OFF, NEAR_ON = ((246, 193, 119), 0.12), ((235, 120, 0), 0.6)
+EDGE_OFF, EDGE_ON = (170, 170, 190), (210, 30, 30)
+ACTION_COLOURS = ((46, 160, 67), (31, 119, 180), (255, 127, 14), (148, 103, 189), (140, 86, 75))
+UNKNOWN_COLOUR = (215, 215, 215)
+MapQuantity = Literal["greedy action", "max Q"]
+
+
+def segments_3d(rows: np.ndarray, z: float) -> np.ndarray:
+    """(n, 4) rows (x0, y0, x1, y1) as (n, 2, 3) float32 line-segment points at height z."""
+    points = np.zeros((len(rows), 2, 3), np.float32)
+    points[:, 0, :2] = rows[:, :2]
+    points[:, 1, :2] = rows[:, 2:4]
+    points[:, :, 2] = z
+    return points
+
+
+def dashes(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """(k, 4) dash segments along start -> end (DASH long, GAP apart)."""
+    length = float(np.hypot(*(end - start)))
+    if length == 0:
+        return np.zeros((0, 4))
+    direction = (end - start) / length
+    begins = np.arange(0.0, length, DASH + GAP)
+    ends = np.minimum(begins + DASH, length)
+    return np.column_stack([start + begins[:, None] * direction, start + ends[:, None] * direction])
+
+
+def ray_segments(origin: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+    """Segments (n, 4) and their on-screen colours (n, 3) for the landmark scans."""
+    rows: list[np.ndarray] = []
+    colours: list[tuple[int, int, int]] = []
+    for end, seen, dropped in zip(obs.ray_ends, obs.landmarks, obs.ray_dropped, strict=True):
+        if dropped:
+            parts = dashes(origin, np.asarray(end, float))
+            colour = DROPPED_COLOUR
+        else:
+            parts = np.array([[*origin, *end]], float)
+            colour = landmark_colour(int(seen)) if seen >= 0 else NOTHING_COLOUR
+        rows.append(parts)
+        colours += [colour] * len(parts)
+    return np.concatenate(rows).reshape(-1, 4), np.asarray(colours, np.uint8).reshape(-1, 3)
+
+
+class PerceptionView:
+    """Detected line pieces and the landmark scans (world frame)."""
+
+    def __init__(self, scene: viser.SceneApi) -> None:
+        empty = np.zeros((1, 2, 3), np.float32)
+        self._pieces = scene.add_line_segments(
+            "/perception/pieces", empty, line_colour(PIECE_COLOUR), thickness=0.035,
+            visible=False)
+        self._rays = scene.add_line_segments(
+            "/perception/rays", empty, (0, 0, 0), thickness=0.04, visible=False)
+        self.drawn_pieces = 0  # detected pieces in the last frame (what tests check)
+
+    def show(self, pose: tuple[float, float, float], obs: Observation | None) -> None:
+        if obs is None:
+            self._pieces.visible = self._rays.visible = False
+            self.drawn_pieces = 0
+            return
+        self.drawn_pieces = len(obs.lines_world)
+        if len(obs.lines_world):
+            self._pieces.points = segments_3d(obs.lines_world, _LINES_Z)
+        self._pieces.visible = bool(len(obs.lines_world))
+        rows, colours = ray_segments(np.asarray(pose[:2], float), obs)
+        linear = np.array([line_colour((int(r), int(g), int(b))) for r, g, b in colours], np.uint8)
+        self._rays.points = segments_3d(rows, _RAYS_Z)
+        self._rays.colors = np.repeat(linear[:, None, :], 2, axis=1)
+        self._rays.visible = True
+
+
+def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
+    """Regions lit by psi_r (near regions by tau, both regions of each tau' pair) and the
+    tau' bits that are on (= boundaries to highlight)."""
+    pairs = tau_prime_pairs(variant)
+    edges = [k for k in range(len(pairs)) if rlpr >> k & 1]
+    lit = {name for k in edges for name in pairs[k]}
+    lit |= {name for j, name in enumerate(NEAR) if rlpr >> (len(pairs) + j) & 1}
+    return lit, edges
+
+
+class RegionsView:
+    """R1..R13 (or the split variant) under ``/robot``, lit by the current psi_r."""
+
+    def __init__(self, scene: viser.SceneApi, variant: Variant, box_half_size: float,
+                 near_depth: float) -> None:
+        self._scene = scene
+        self._config = RegionConfig(box_half_size=box_half_size, near_depth=near_depth,
+                                    outer_extent=max(DISPLAY_EXTENT, box_half_size +
+                                                     near_depth + 0.2))
+        self._nodes: list[viser.SceneNodeHandle] = []
+        self._meshes: dict[str, viser.MeshHandle] = {}
+        self._lit: set[str] | None = None
+        self._edges_on: list[int] | None = None
+        self.visible = True
+        self.labels = True
+        self.variant: Variant = variant
+        self._build(variant)
+
+    def _build(self, variant: Variant) -> None:
+        for node in self._nodes:
+            node.remove()
+        self._nodes, self._meshes, self._lit, self._edges_on = [], {}, None, None
+        self.variant = variant
+        for region in regions(variant, self._config):
+            near = region.kind == "near"
+            (colour, opacity), z = (NEAR_OFF if near else RING_OFF), (_NEAR_Z if near else _RING_Z)
+            vertices, faces = polygon_mesh(region.as_array(), z)
+            mesh = self._scene.add_mesh_simple(
+                f"/robot/rlpr/{region.name}", vertices, faces, color=colour, opacity=opacity,
+                side="double", cast_shadow=False, receive_shadow=False, visible=self.visible)
+            self._meshes[region.name] = mesh
+            self._nodes.append(mesh)
+            centre = region.as_array().mean(axis=0)
+            self._nodes.append(self._scene.add_label(
+                f"/robot/rlpr/label/{region.name}", region.name,
+                position=(float(centre[0]), float(centre[1]), 0.06),
+                font_screen_scale=0.6 if near else 0.75, anchor="center-center",
+                visible=self.visible and self.labels))
+        self._edges = boundary_segments(variant, self._config)
+        self._nodes.append(self._scene.add_line_segments(
+            "/robot/rlpr/edges", segments_3d(self._edges, _EDGE_Z), line_colour(EDGE_OFF),
+            thickness=0.012, visible=self.visible))
+        self._edge_lit = self._scene.add_line_segments(
+            "/robot/rlpr/edges_on", segments_3d(self._edges[:1], _EDGE_Z + 0.002),
+            line_colour(EDGE_ON), thickness=0.05, visible=False)
+        self._nodes.append(self._edge_lit)
+
+    def set_visible(self, visible: bool, labels: bool) -> None:
+        if (visible, labels) == (self.visible, self.labels):
+            return
+        self.visible, self.labels = visible, labels
+        for node in self._nodes:
+            is_label = isinstance(node, viser.LabelHandle)
+            node.visible = visible and (labels or not is_label)
+        self._edges_on = None  # redo the lit edges
+
+    def show(self, variant: Variant, rlpr: int) -> None:
+        if variant != self.variant:
+            self._build(variant)
+        lit, edges = lit_regions(variant, rlpr)
+        if lit != self._lit:
+            for name, mesh in self._meshes.items():
+                near = name in NEAR
+                colour, opacity = (NEAR_ON if near else RING_ON) if name in lit else (
+                    NEAR_OFF if near else RING_OFF)
+                if self._lit is None or (name in lit) != (name in self._lit):
+                    mesh.color = colour
+                    mesh.opacity = opacity
+            self._lit = lit
+        if edges != self._edges_on:
+            if edges and self.visible:
+                self._edge_lit.points = segments_3d(self._edges[edges], _EDGE_Z + 0.002)
+            self._edge_lit.visible = bool(edges) and self.visible
+            self._edges_on = edges
+
+    @property
+    def lit(self) -> set[str]:
+        return set(self._lit or ())
+
+
+def map_colours(q_map: QMap, quantity: MapQuantity) -> np.ndarray:
+    """(n, 3) uint8 colour per cell: the greedy action's colour, or blue (+) / red (-) max Q."""
+    colours = np.empty((len(q_map.centres), 3), np.uint8)
+    if quantity == "greedy action":
+        palette = np.asarray(ACTION_COLOURS, np.uint8)
+        colours[:] = palette[np.clip(q_map.greedy, 0, len(palette) - 1)]
+    else:
+        scale = max(float(np.abs(q_map.max_q).max(initial=0.0)), 1e-9)
+        t = np.clip(q_map.max_q / scale, -1.0, 1.0)[:, None]
+        white = np.array([245.0, 245.0, 245.0])
+        blue, red = np.array([33.0, 102.0, 172.0]), np.array([178.0, 24.0, 43.0])
+        colours[:] = np.where(t >= 0, white + t * (blue - white), white - t * (red - white))
+    colours[~q_map.known] = UNKNOWN_COLOUR
+    return colours
+
+
+class QMapView:
+    """Coloured squares, one per grid cell (one batched mesh)."""
+
+    def __init__(self, scene: viser.SceneApi) -> None:
+        self._scene = scene
+        self._node: viser.BatchedMeshHandle | None = None
+        self._map: QMap | None = None
+        self.quantity: MapQuantity = "greedy action"
+
+    def show(self, q_map: QMap | None, on: bool, quantity: MapQuantity) -> None:
+        if not on:
+            if self._node is not None:
+                self._node.remove()
+                self._node, self._map = None, None
+            return
+        if q_map is None and quantity == self.quantity:
+            return
+        self.quantity = quantity
+        q_map = q_map or self._map
+        if q_map is None or not len(q_map.centres):
+            return
+        if self._node is not None:
+            self._node.remove()
+        half = q_map.cell * 0.46
+        square = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0],
+                           [-half, half, 0]], np.float32)
+        positions = np.column_stack([q_map.centres, np.full(len(q_map.centres), _MAP_Z)])
+        self._node = self._scene.add_batched_meshes_simple(
+            "/teaching/q_map", square, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1)),
+            batched_positions=positions.astype(np.float32),
+            batched_colors=map_colours(q_map, quantity), opacity=0.55, side="double",
+            cast_shadow=False, receive_shadow=False, lod="off")
+        self._map = q_map
+
+
+def heat_colours(values: np.ndarray) -> np.ndarray:
+    """Yellow (small trace) to red (trace 1) per value."""
+    t = np.clip(values, 0.0, 1.0)[:, None]
+    low, high = np.array([255.0, 220.0, 60.0]), np.array([200.0, 20.0, 20.0])
+    return (low + t * (high - low)).astype(np.uint8)
+
+
+class TraceView:
+    """Live eligibility traces as dots on the trail (where the traced action was chosen)."""
+
+    def __init__(self, scene: viser.SceneApi) -> None:
+        self._cloud = scene.add_point_cloud(
+            "/teaching/traces", np.zeros((1, 3), np.float32), (255, 0, 0), point_size=0.14,
+            point_shape="circle", visible=False)
+
+    def show(self, heat: np.ndarray | None) -> None:
+        if heat is None or not len(heat):
+            self._cloud.visible = False
+            return
+        points = np.column_stack([heat[:, :2], np.full(len(heat), _HEAT_Z)]).astype(np.float32)
+        self._cloud.points = points
+        self._cloud.colors = heat_colours(heat[:, 2])
+        self._cloud.visible = True
