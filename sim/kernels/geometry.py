@@ -209,7 +209,6 @@ def visible_intervals(
     ``out_*`` arrays and returns their count (capped at the arrays' length). ``scratch`` is
     a (num_walls, 2) float64 work array for the hidden intervals of one wall.
     """
-    capacity = out_wall.shape[0]
     count = 0
     for ka in range(num_candidates):
         a = candidates[ka]
@@ -243,22 +242,38 @@ def visible_intervals(
                 scratch[j, 0] = h0
                 scratch[j, 1] = h1
                 num_hidden += 1
-        cursor = t_start
-        for j in range(num_hidden + 1):
-            if j < num_hidden:
-                gap_end = min(scratch[j, 0], t_end)
-                next_cursor = max(cursor, scratch[j, 1])
-            else:
-                gap_end = t_end
-                next_cursor = t_end
-            if gap_end - cursor > min_t and count < capacity:
-                out_wall[count] = a
-                out_t0[count] = cursor
-                out_t1[count] = gap_end
-                count += 1
-            cursor = next_cursor
-            if cursor >= t_end:
-                break
+        count = subtract_intervals(a, t_start, t_end, scratch, num_hidden, min_t,
+                                   out_wall, out_t0, out_t1, count)
+    return count
+
+
+@njit(cache=True)
+def subtract_intervals(
+    wall: int, t_start: float, t_end: float, cuts: np.ndarray, num_cuts: int, min_t: float,
+    out_wall: np.ndarray, out_t0: np.ndarray, out_t1: np.ndarray, count: int,
+) -> int:
+    """Append [t_start, t_end] minus the ``cuts`` (rows (t0, t1) sorted by t0) to ``out_*``.
+
+    Pieces not longer than ``min_t`` are dropped; returns the new count (capped at the
+    arrays' length). Used for occlusion (the cuts are shadows) and for rho holes.
+    """
+    capacity = out_wall.shape[0]
+    cursor = t_start
+    for j in range(num_cuts + 1):
+        if j < num_cuts:
+            gap_end = min(cuts[j, 0], t_end)
+            next_cursor = max(cursor, cuts[j, 1])
+        else:
+            gap_end = t_end
+            next_cursor = t_end
+        if gap_end - cursor > min_t and count < capacity:
+            out_wall[count] = wall
+            out_t0[count] = cursor
+            out_t1[count] = gap_end
+            count += 1
+        cursor = next_cursor
+        if cursor >= t_end:
+            break
     return count
 
 

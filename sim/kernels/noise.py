@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sim.kernels.geometry import MIN_PIECE
+from sim.kernels.geometry import MIN_PIECE, subtract_intervals
 
 
 def max_holes_per_wall(walls: np.ndarray, rho: int, unit_length: float) -> int:
@@ -69,28 +69,12 @@ def cut_holes(
     out_wall: np.ndarray, out_t0: np.ndarray, out_t1: np.ndarray,
 ) -> int:
     """Visible intervals minus the holes of their wall; keeps the (wall, t) order."""
-    capacity = out_wall.shape[0]
     count = 0
     for v in range(num_visible):
         w = vis_wall[v]
         length = math.sqrt((walls[w, 2] - walls[w, 0]) ** 2 + (walls[w, 3] - walls[w, 1]) ** 2)
-        min_t = MIN_PIECE / length
-        cursor, t_end = vis_t0[v], vis_t1[v]
-        for j in range(hole_count[w] + 1):
-            if j < hole_count[w]:
-                gap_end = min(holes[w, j, 0], t_end)
-                next_cursor = max(cursor, holes[w, j, 1])
-            else:
-                gap_end = t_end
-                next_cursor = t_end
-            if gap_end - cursor > min_t and count < capacity:
-                out_wall[count] = w
-                out_t0[count] = cursor
-                out_t1[count] = gap_end
-                count += 1
-            cursor = next_cursor
-            if cursor >= t_end:
-                break
+        count = subtract_intervals(w, vis_t0[v], vis_t1[v], holes[w], hole_count[w],
+                                   MIN_PIECE / length, out_wall, out_t0, out_t1, count)
     return count
 
 
