@@ -17,14 +17,11 @@ from rlpr.kernels import rlpr_code
 from rlpr.qlambda import (
     LearnParams,
     Traces,
-    apply_td,
-    decay_traces,
+    clear_traces,
     epsilon_greedy,
     greedy,
-    is_greedy,
-    mark_trace,
+    learn_step,
     q_values,
-    td_error,
 )
 from rlpr.qtable import EMPTY, QTable, find, find_or_insert
 from sim.arrays import WorldArrays
@@ -99,7 +96,7 @@ def learn_episodes(
             return 0
         q_values(table, row, code, lp.grlpr, q)
         action = epsilon_greedy(q, lp.epsilon, rng)
-        traces.length[0] = 0
+        clear_traces(traces)
         steps, ret, status = 0, 0.0, RUNNING
         while True:
             reward, status = advance(pose, action, steps, world.walls, world.goal, params, rng)
@@ -115,16 +112,10 @@ def learn_episodes(
                 q_values(table, next_row, next_code, lp.grlpr, q_next)
                 if status == RUNNING:
                     next_action = epsilon_greedy(q_next, lp.epsilon, rng)
-            q_values(table, row, code, lp.grlpr, q)
-            delta = td_error(reward, q[action], q_next, terminal, lp.gamma)
-            mark_trace(traces, row, code, action, lp.accumulating)
-            apply_td(table, traces, delta, lp)
+            learn_step(table, traces, row, code, action, reward, q_next, next_action,
+                       terminal, status == RUNNING, lp, q)
             if status != RUNNING:
                 break
-            if is_greedy(q_next, next_action):
-                decay_traces(traces, lp.gamma * lp.lam, lp.trace_cutoff)
-            else:
-                traces.length[0] = 0  # Watkins: cut the traces after an exploratory action
             row, code, action = next_row, next_code, next_action
         stats.status[episode] = status
         stats.steps[episode] = steps

@@ -16,15 +16,12 @@ from rlpr.episodes import ReprParams
 from rlpr.kernels import rlpr_code
 from rlpr.qlambda import (
     LearnConfig,
-    apply_td,
-    decay_traces,
+    clear_traces,
     epsilon_greedy,
     greedy,
-    is_greedy,
-    mark_trace,
+    learn_step,
     new_traces,
     q_values,
-    td_error,
 )
 from rlpr.qtable import EMPTY, QTable, ensure_room, find, find_or_insert, new_table
 from rlpr.regions import Variant, num_bits
@@ -48,7 +45,7 @@ class StepInfo:
     reward: float
     status: int  # sim.config RUNNING, GOAL, COLLISION, TIMEOUT
     td_error: float  # 0.0 when not learning
-    traces: int  # live eligibility traces after the step
+    traces: int  # live eligibility traces after the step (both tilings for GRLPR)
     episode: int  # episodes started so far
     step: int  # steps of this episode
 
@@ -119,13 +116,16 @@ class LiveAgent:
         self._row = self._row_of_key()
         q_values(self.table, self._row, self._code, self.learn.grlpr, self._q)
         self._action = self._choose(self._q)
-        self.traces.length[0] = 0
+        clear_traces(self.traces)
         self._episode_open = True
 
     def step(self) -> StepInfo:
         """Take the chosen action, learn from it (in learn mode) and choose the next one."""
         if not self._episode_open:
             self.start_episode()
+        if self.learning and self._row == EMPTY:
+            # learning was switched on in an observation test mode never stored
+            self._row = self._row_of_key()
         lp = self.learn.kernel_params()
         landmarks = tuple(int(v) for v in self._key[:-1])
         code, row, action = self._code, self._row, self._action
@@ -144,16 +144,9 @@ class LiveAgent:
                 next_action = self._choose(self._q_next)
         delta = 0.0
         if self.learning:
-            q_values(self.table, row, code, lp.grlpr, self._q)
-            delta = float(td_error(result.reward, self._q[action], self._q_next, terminal,
-                                   lp.gamma))
-            mark_trace(self.traces, row, code, action, lp.accumulating)
-            apply_td(self.table, self.traces, delta, lp)
-            if status == RUNNING:
-                if is_greedy(self._q_next, next_action):
-                    decay_traces(self.traces, lp.gamma * lp.lam, lp.trace_cutoff)
-                else:
-                    self.traces.length[0] = 0
+            delta = float(learn_step(self.table, self.traces, row, code, action, result.reward,
+                                     self._q_next, next_action, terminal, status == RUNNING,
+                                     lp, self._q))
         if status != RUNNING:
             self._episode_open = False
         self._row, self._code, self._action = next_row, next_code, next_action
@@ -161,7 +154,8 @@ class LiveAgent:
             landmarks=landmarks, rlpr=code, q=q_now, q_fine=fine, q_coarse=coarse,
             action=action, greedy_action=greedy_action,
             explored=bool(q_now[action] < q_now.max()), reward=result.reward, status=status,
-            td_error=delta, traces=int(self.traces.length[0]), episode=self.episode,
+            td_error=delta, traces=int(self.traces.length[0] + self.traces.coarse_length[0]),
+            episode=self.episode,
             step=self.sim.steps,
         )
 

@@ -120,6 +120,12 @@ def load_policy(path: Path) -> Policy:
 
 def _table_from_arrays(landmarks: np.ndarray, codes: np.ndarray, q: np.ndarray,
                        coarse: np.ndarray, source: str) -> QTable:
+    for name, array, kind in (("obs_landmarks", landmarks, np.integer),
+                              ("obs_rlpr", codes, np.integer), ("q", q, np.floating),
+                              ("coarse", coarse, np.floating)):
+        if not np.issubdtype(array.dtype, kind):
+            expected = "integers" if kind is np.integer else "floating-point numbers"
+            raise ValueError(f"{source}: {name}: expected {expected}, found dtype {array.dtype}")
     if landmarks.ndim != 2 or codes.shape != (landmarks.shape[0],):
         raise ValueError(f"{source}: obs_landmarks (n, rays) and obs_rlpr (n,) do not match")
     if q.ndim != 2 or q.shape[0] != landmarks.shape[0] or coarse.ndim != 2:

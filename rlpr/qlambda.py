@@ -1,15 +1,17 @@
 """Watkins' Q(lambda) over RLPR observations, tabular or GRLPR, compiled with numba.
 
 Watkins' Q(lambda) (Watkins 1989; Sutton & Barto 1998, Fig. 7.14) with epsilon-greedy
-exploration: after each step every traced (observation, action) moves by
-``alpha * delta * e``; traces decay by ``gamma * lambda`` after a greedy action and are cut
-after an exploratory one. Traces are sparse: a short list of (row, psi_r, action, e), with
-entries below ``trace_cutoff`` dropped.
+exploration: after each step every traced feature moves by ``alpha * delta * e``; traces
+decay by ``gamma * lambda`` after a greedy action and are cut after an exploratory one.
+Traces are sparse: short lists of (feature, action, e), entries below ``trace_cutoff``
+dropped.
 
 GRLPR (Section 3.2): tile coding over the landmark part with one tile that holds the whole
 landmark space. We realise it as two tilings whose values are summed ([choice]):
 Q(o, a) = fine[(c, psi_r), a] + coarse[psi_r, a]; each tiling steps by alpha / 2, so one
-update moves Q(o, a) by alpha * delta * e as in the tabular case.
+update of a lone (o, a) moves Q(o, a) by alpha * delta * e as in the tabular case. Each
+tiling has its own traces (linear function approximation with binary features): replacing
+traces set the coarse tile's trace to 1, however many observations with that psi_r are traced.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ class LearnConfig(BaseModel):
     grlpr: bool = Field(False, description="[paper] GRLPR: generalise over the landmark part with a tile holding the whole landmark space.")
     accumulating: bool = Field(False, description="Accumulating instead of replacing traces.")
     trace_cutoff: float = Field(1e-3, ge=0, lt=1, description="[choice] Traces below this are dropped (sparse traces).")
-    max_traces: int = Field(512, ge=8, le=65536, description="[choice] Capacity of the trace list; the oldest entries are dropped beyond it.")
+    max_traces: int = Field(512, ge=8, le=65536, description="[choice] Capacity of each trace list; beyond it the weakest entry is dropped.")
 
     def kernel_params(self) -> LearnParams:
         return LearnParams(self.epsilon, self.alpha, self.gamma, self.lam, self.grlpr,
@@ -53,17 +55,29 @@ class LearnParams(NamedTuple):
 
 
 class Traces(NamedTuple):
-    row: np.ndarray  # (T,) int64
-    code: np.ndarray  # (T,) int64
+    """Sparse eligibility traces, one list per tiling, in the order the entries were made.
+
+    The fine list is keyed by (row, action): in a tabular learner that is (o, a). The coarse
+    list (GRLPR) is keyed by (psi_r, action): one feature shared by every observation with
+    that psi_r, so replacing its trace sets it to 1 however many such observations are traced.
+    """
+
+    row: np.ndarray  # (T,) int64 fine tiling: the observation's row
     action: np.ndarray  # (T,) int64
     value: np.ndarray  # (T,) float64
-    length: np.ndarray  # (1,) int64
+    length: np.ndarray  # (1,) int64 entries in use
+    coarse_code: np.ndarray  # (T,) int64 coarse tiling: psi_r
+    coarse_action: np.ndarray  # (T,) int64
+    coarse_value: np.ndarray  # (T,) float64
+    coarse_length: np.ndarray  # (1,) int64
 
 
 def new_traces(capacity: int) -> Traces:
-    return Traces(np.zeros(capacity, np.int64), np.zeros(capacity, np.int64),
-                  np.zeros(capacity, np.int64), np.zeros(capacity, np.float64),
-                  np.zeros(1, np.int64))
+    def ints() -> np.ndarray:
+        return np.zeros(capacity, np.int64)
+
+    return Traces(ints(), ints(), np.zeros(capacity), np.zeros(1, np.int64),
+                  ints(), ints(), np.zeros(capacity), np.zeros(1, np.int64))
 
 
 @njit(cache=True)
@@ -110,50 +124,77 @@ def is_greedy(q: np.ndarray, action: int) -> bool:
 
 
 @njit(cache=True)
-def mark_trace(traces: Traces, row: int, code: int, action: int, accumulating: bool) -> None:
-    """e(o, a) = 1 (replacing) or e(o, a) += 1 (accumulating)."""
-    n = traces.length[0]
+def _mark(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np.ndarray,
+          key: int, action: int, accumulating: bool) -> None:
+    """e(key, a) = 1 (replacing) or += 1 (accumulating); a full list drops its weakest entry."""
+    n = length[0]
     for k in range(n):
-        if traces.row[k] == row and traces.action[k] == action:
-            traces.value[k] = traces.value[k] + 1.0 if accumulating else 1.0
+        if keys[k] == key and actions[k] == action:
+            values[k] = values[k] + 1.0 if accumulating else 1.0
             return
-    if n == traces.row.shape[0]:  # full: drop the oldest (smallest) entry
+    if n == keys.shape[0]:
+        weakest = 0
         for k in range(1, n):
-            traces.row[k - 1] = traces.row[k]
-            traces.code[k - 1] = traces.code[k]
-            traces.action[k - 1] = traces.action[k]
-            traces.value[k - 1] = traces.value[k]
+            if values[k] < values[weakest]:
+                weakest = k
+        for k in range(weakest + 1, n):
+            keys[k - 1] = keys[k]
+            actions[k - 1] = actions[k]
+            values[k - 1] = values[k]
         n -= 1
-    traces.row[n] = row
-    traces.code[n] = code
-    traces.action[n] = action
-    traces.value[n] = 1.0
-    traces.length[0] = n + 1
+    keys[n] = key
+    actions[n] = action
+    values[n] = 1.0
+    length[0] = n + 1
+
+
+@njit(cache=True)
+def mark_trace(traces: Traces, row: int, code: int, action: int, accumulating: bool,
+               grlpr: bool) -> None:
+    """Mark the features of (o, a): its row, and for GRLPR also its psi_r tile."""
+    _mark(traces.row, traces.action, traces.value, traces.length, row, action, accumulating)
+    if grlpr:
+        _mark(traces.coarse_code, traces.coarse_action, traces.coarse_value,
+              traces.coarse_length, code, action, accumulating)
 
 
 @njit(cache=True)
 def apply_td(table: QTable, traces: Traces, delta: float, lp: LearnParams) -> None:
-    """Move every traced value by alpha * delta * e (split between the two GRLPR tilings)."""
+    """Move every traced weight by alpha * delta * e (each GRLPR tiling by half of that)."""
     step = lp.alpha * delta * (0.5 if lp.grlpr else 1.0)
     for k in range(traces.length[0]):
-        change = step * traces.value[k]
-        table.values[traces.row[k], traces.action[k]] += change
-        if lp.grlpr:
-            table.coarse[traces.code[k], traces.action[k]] += change
+        table.values[traces.row[k], traces.action[k]] += step * traces.value[k]
+    if lp.grlpr:
+        for k in range(traces.coarse_length[0]):
+            table.coarse[traces.coarse_code[k], traces.coarse_action[k]] += (
+                step * traces.coarse_value[k])
+
+
+@njit(cache=True)
+def _decay(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np.ndarray,
+           factor: float, cutoff: float) -> None:
+    kept = 0
+    for k in range(length[0]):
+        value = values[k] * factor
+        if value >= cutoff:
+            keys[kept] = keys[k]
+            actions[kept] = actions[k]
+            values[kept] = value
+            kept += 1
+    length[0] = kept
 
 
 @njit(cache=True)
 def decay_traces(traces: Traces, factor: float, cutoff: float) -> None:
-    kept = 0
-    for k in range(traces.length[0]):
-        value = traces.value[k] * factor
-        if value >= cutoff:
-            traces.row[kept] = traces.row[k]
-            traces.code[kept] = traces.code[k]
-            traces.action[kept] = traces.action[k]
-            traces.value[kept] = value
-            kept += 1
-    traces.length[0] = kept
+    _decay(traces.row, traces.action, traces.value, traces.length, factor, cutoff)
+    _decay(traces.coarse_code, traces.coarse_action, traces.coarse_value,
+           traces.coarse_length, factor, cutoff)
+
+
+@njit(cache=True)
+def clear_traces(traces: Traces) -> None:
+    traces.length[0] = 0
+    traces.coarse_length[0] = 0
 
 
 @njit(cache=True)
@@ -163,3 +204,25 @@ def td_error(reward: float, q_now: float, q_next: np.ndarray,
     if terminal:
         return reward - q_now
     return reward + gamma * q_next.max() - q_now
+
+
+@njit(cache=True)
+def learn_step(table: QTable, traces: Traces, row: int, code: int, action: int,
+               reward: float, q_next: np.ndarray, next_action: int, terminal: bool,
+               running: bool, lp: LearnParams, q_scratch: np.ndarray) -> float:
+    """One update of Watkins' Q(lambda) after taking ``action`` in (row, code); returns delta.
+
+    ``q_next`` holds Q(o', .) (ignored at a terminal); ``next_action`` is the action chosen in
+    o' (only when the episode goes on: ``running``). Traces decay after a greedy next action
+    and are cut after an exploratory one.
+    """
+    q_values(table, row, code, lp.grlpr, q_scratch)
+    delta = td_error(reward, q_scratch[action], q_next, terminal, lp.gamma)
+    mark_trace(traces, row, code, action, lp.accumulating, lp.grlpr)
+    apply_td(table, traces, delta, lp)
+    if running:
+        if is_greedy(q_next, next_action):
+            decay_traces(traces, lp.gamma * lp.lam, lp.trace_cutoff)
+        else:
+            clear_traces(traces)  # Watkins: cut the traces after an exploratory action
+    return delta

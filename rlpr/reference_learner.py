@@ -1,8 +1,10 @@
 """The plain-Python twin of the compiled learner (:mod:`rlpr.episodes`), used by tests.
 
 Watkins' Q(lambda) written top to bottom as in Sutton & Barto (1998), Fig. 7.14, over Python
-dicts: Q keyed by the observation psi = (c1..c7, psi_r) as a tuple, GRLPR's coarse tiling keyed
-by psi_r, and the eligibility traces keyed by (psi, action). It shares only the simulator
+dicts, in the feature form of linear function approximation: Q(o, a) is the sum of the weights
+of the features active in (o, a): the fine feature (psi, a), and for GRLPR the coarse feature
+(psi_r, a). Eligibility traces belong to features, so replacing traces set a coarse feature's
+trace to 1 however many observations with that psi_r were visited. It shares only the simulator
 (``sim.kernels``: starts, sensing, motion) and ``rlpr.kernels.rlpr_code`` with the fast learner,
 so a test comparing the two checks the learner, not the simulator.
 
@@ -33,7 +35,7 @@ from sim.kernels.robot import random_start
 from sim.kernels.sensing import SensorBuffers, advance, draw_episode_holes, observe
 
 ObsKey = tuple[int, ...]  # (c1, ..., c7, psi_r)
-TraceKey = tuple[ObsKey, int]  # (observation, action)
+Feature = tuple[str, ObsKey | int, int]  # ("fine", psi, a) or ("coarse", psi_r, a)
 
 
 @dataclass
@@ -83,11 +85,22 @@ class ReferenceTable:
             self.fine[key] = self._fine_or_init(key)
         return self.values(key)
 
-    def add(self, key: ObsKey, action: int, change: float) -> None:
-        """Move Q(o, a) by ``change`` through every tiling that holds (o, a)."""
-        self.fine[key][action] += change
+    def features(self, key: ObsKey, action: int) -> list[Feature]:
+        """The binary features active in (o, a)."""
+        active: list[Feature] = [("fine", key, action)]
         if self.grlpr:
-            self._coarse(key[-1])[action] += change
+            active.append(("coarse", key[-1], action))
+        return active
+
+    def add(self, feature: Feature, change: float) -> None:
+        """Move the weight of one feature by ``change``."""
+        tiling, where, action = feature
+        if tiling == "fine":
+            assert isinstance(where, tuple)
+            self.fine[where][action] += change
+        else:
+            assert isinstance(where, int)
+            self._coarse(where)[action] += change
 
 
 @dataclass
@@ -147,15 +160,17 @@ def epsilon_greedy_action(q: list[float], epsilon: float, rng: np.random.Generat
     return greedy_action(q, rng)
 
 
-def _mark(traces: dict[TraceKey, float], key: TraceKey, accumulating: bool,
+def _mark(traces: dict[Feature, float], feature: Feature, accumulating: bool,
           max_traces: int) -> None:
-    """e(s, a) <- e(s, a) + 1 (accumulating) or 1 (replacing); the oldest entry goes if full."""
-    if key in traces:
-        traces[key] = traces[key] + 1.0 if accumulating else 1.0
+    """e <- e + 1 (accumulating) or 1 (replacing); a full tiling drops its weakest trace."""
+    if feature in traces:
+        traces[feature] = traces[feature] + 1.0 if accumulating else 1.0
         return
-    if len(traces) == max_traces:
-        del traces[next(iter(traces))]
-    traces[key] = 1.0
+    same_tiling = [f for f in traces if f[0] == feature[0]]
+    if len(same_tiling) == max_traces:
+        weakest = min(same_tiling, key=lambda f: traces[f])  # the first of equals
+        del traces[weakest]
+    traces[feature] = 1.0
 
 
 def reference_learn(
@@ -173,7 +188,7 @@ def reference_learn(
         robot.start(episode, fixed)
         s = robot.sense()
         a = epsilon_greedy_action(table.visit(s), lp.epsilon, rng)
-        traces: dict[TraceKey, float] = {}
+        traces: dict[Feature, float] = {}
         steps, ret = 0, 0.0
         while True:  # Repeat (for each step of the episode)
             # Take action a, observe r, s'
@@ -193,12 +208,13 @@ def reference_learn(
             # a* <- argmax_b Q(s', b);  delta <- r + gamma Q(s', a*) - Q(s, a)
             q_s = table.values(s)
             delta = r - q_s[a] if terminal else r + lp.gamma * max(q_next) - q_s[a]
-            # e(s, a) <- 1 (replacing) or e(s, a) + 1 (accumulating)
-            _mark(traces, (s, a), lp.accumulating, max_traces)
-            # For all s, a: Q(s, a) <- Q(s, a) + alpha delta e(s, a)
+            # e(f) <- 1 (replacing) or e(f) + 1 (accumulating), for the features f of (s, a)
+            for feature in table.features(s, a):
+                _mark(traces, feature, lp.accumulating, max_traces)
+            # For all features f: w(f) <- w(f) + alpha delta e(f)
             step = lp.alpha * delta * share
-            for (obs, action), e in traces.items():
-                table.add(obs, action, step * e)
+            for feature, e in traces.items():
+                table.add(feature, step * e)
             if status != RUNNING:
                 break
             # If a' = a*: e(s, a) <- gamma lambda e(s, a), else e(s, a) <- 0

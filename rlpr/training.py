@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -19,13 +19,12 @@ from pydantic import BaseModel, ConfigDict, Field
 from rlpr.episodes import ReprParams, greedy_episodes, learn_episodes, new_stats
 from rlpr.qlambda import LearnConfig, new_traces
 from rlpr.qtable import QTable, ensure_room, new_table
-from rlpr.regions import RegionConfig, num_bits
+from rlpr.regions import RegionConfig, Variant, num_bits
 from sim.arrays import world_arrays
 from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
+from sim.kernels.robot import random_start
 from sim.kernels.sensing import make_buffers
 from sim.world import World
-
-Variant = Literal["eq1", "split"]
 
 
 class TrainConfig(BaseModel):
@@ -77,18 +76,24 @@ def repr_params(config: TrainConfig) -> ReprParams:
     return ReprParams(config.variant == "split", regions.box_half_size, regions.near_depth)
 
 
+TEST_START_CLEARANCE = 0.5
+"""[choice] Generated test starts (for a world without any) keep this far from the walls, m,
+like the shipped worlds' fixed test starts."""
+
+ROWS_PER_CALL = 2_000_000
+"""Table rows one compiled call may add at most (sizes the growth before the call)."""
+
+
 def test_starts(world: World, seed: int, count: int = 24) -> np.ndarray:
     """The world's fixed test poses, or ``count`` seeded random starts if it has none."""
     arrays = world_arrays(world)
     if arrays.test_starts.shape[0]:
         return arrays.test_starts
-    from sim.kernels.robot import random_start
-
     rng = np.random.default_rng([seed, 2])
     poses = np.zeros((count, 3))
     for i in range(count):
         random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
-                     arrays.start_cdf, 0.5, poses[i])
+                     arrays.start_cdf, TEST_START_CLEARANCE, poses[i])
     return poses
 
 
@@ -115,13 +120,19 @@ class _Runner:
         self.no_starts = np.zeros((0, 3))
 
     def learn(self, state: TrainState, episodes: int) -> np.ndarray:
-        stats = new_stats(episodes)
-        # room for every observation this chunk could possibly add, so it never fills
-        state.table = ensure_room(state.table, episodes * (self.params.step_limit + 1))
-        state.steps_done += learn_episodes(self.arrays, self.params, self.rp, self.lp, state.rng,
-                                           self.buf, state.table, self.traces, self.no_starts,
-                                           stats)
-        return stats.status
+        """Train ``episodes`` episodes; returns their final statuses."""
+        per_episode = self.params.step_limit + 1  # rows one episode can add at most
+        per_call = max(1, min(episodes, ROWS_PER_CALL // per_episode))
+        status = np.zeros(episodes, np.int64)
+        for first in range(0, episodes, per_call):
+            stats = new_stats(min(per_call, episodes - first))
+            # room for every observation this call could possibly add, so it never fills
+            state.table = ensure_room(state.table, stats.status.shape[0] * per_episode)
+            state.steps_done += learn_episodes(self.arrays, self.params, self.rp, self.lp,
+                                               state.rng, self.buf, state.table, self.traces,
+                                               self.no_starts, stats)
+            status[first:first + stats.status.shape[0]] = stats.status
+        return status
 
     def test(self, state: TrainState) -> tuple[np.ndarray, np.ndarray]:
         stats = new_stats(self.tests.shape[0])

@@ -12,6 +12,7 @@ import numpy as np
 
 from sim.arrays import WorldArrays, world_arrays
 from sim.config import RUNNING, TIMEOUT, SimConfig, SimParams
+from sim.kernels.noise import max_holes_per_wall
 from sim.kernels.robot import clearance, random_start
 from sim.kernels.sensing import (
     SensorBuffers,
@@ -63,11 +64,18 @@ class Simulator:
     # --- configuration -----------------------------------------------------------------
     def set_config(self, config: SimConfig) -> None:
         """Change parameters (rho, sigma, ...) from the next step on."""
-        old_rho = self._params.rho
+        old = self._params
         self.config = config
         self._params = config.kernel_params()
-        if self._params.rho != old_rho or self._params.max_lines != self.buffers.lines.shape[0]:
+        holes = max_holes_per_wall(self.arrays.walls, self._params.rho,
+                                   self._params.hole_unit_length)
+        lines = self.buffers.lines.shape[0]
+        if holes > self.buffers.holes.shape[1] or self._params.max_lines != lines:
             self.buffers = make_buffers(self.arrays, self._params)
+        noise_changed = (old.rho, old.hole_width, old.hole_unit_length, old.redraw_per_step) != (
+            self._params.rho, self._params.hole_width, self._params.hole_unit_length,
+            self._params.redraw_per_step)
+        if noise_changed:  # holes drawn once per episode must match the new noise now
             draw_episode_holes(self.arrays.walls, self._params, self.rng, self.buffers)
 
     @property

@@ -57,3 +57,17 @@ def test_step_info_splits_grlpr_q_into_its_tilings() -> None:
         info = agent.step()
         np.testing.assert_allclose(info.q, info.q_fine + info.q_coarse)
         assert info.q[info.greedy_action] == info.q.max()
+
+
+def test_switching_learning_on_mid_episode_stores_the_current_observation() -> None:
+    agent = LiveAgent(load_world("office"), SimConfig(), LearnConfig(), seed=4)
+    agent.learning = False
+    agent.step()  # test mode: the observation is not stored
+    rows = agent.table.num_rows
+    agent.learning = True
+    info = agent.step()
+    assert agent.table.num_rows > rows
+    # every trace points at a real row (an EMPTY row, -1, would write to the table's end)
+    assert (agent.traces.row[:agent.traces.length[0]] >= 0).all()
+    assert agent.traces.length[0] >= 1
+    assert np.isfinite(info.td_error)

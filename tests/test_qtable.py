@@ -185,3 +185,19 @@ def test_table_from_rows_with_few_rows(n: int) -> None:
     table = table_from_rows(keys, np.ones((n, NUM_ACTIONS)), np.zeros((NUM_CODES, NUM_ACTIONS)))
     _assert_holds(table, keys)
     assert find_or_insert(table, _keys(5, seed=9)[4]) == n
+
+
+def test_grlpr_coarse_tile_has_one_replacing_trace_however_many_rows_share_it() -> None:
+    """Two observations with the same psi_r are traced: their shared coarse tile is one
+    feature, so with replacing traces it moves by alpha/2 * delta, not twice that."""
+    from rlpr.qlambda import LearnConfig, apply_td, mark_trace, new_traces
+
+    table = new_table(key_length=8, num_actions=3, num_codes=16)
+    lp = LearnConfig(grlpr=True).kernel_params()
+    traces = new_traces(8)
+    mark_trace(traces, 0, 5, 0, False, True)
+    mark_trace(traces, 1, 5, 0, False, True)
+    apply_td(table, traces, 1.0, lp)
+    assert table.coarse[5, 0] == pytest.approx(0.025)
+    assert table.values[0, 0] == pytest.approx(0.025)
+    assert table.values[1, 0] == pytest.approx(0.025)

@@ -195,3 +195,14 @@ def test_every_wrong_argument_gives_exit_2_and_one_clear_line(
     assert stdout == ""
     if case != "resume_without_checkpoint":
         assert not out.exists()  # nothing half-written
+
+
+def test_a_policy_with_wrong_dtypes_is_refused_naming_the_array(tmp_path: Path) -> None:
+    from rlpr.policy import POLICY_FORMAT
+
+    path = tmp_path / "strings.npz"
+    np.savez(path, format=np.array(POLICY_FORMAT), meta=np.array("{}"),
+             obs_landmarks=np.zeros((1, 7), np.int32), obs_rlpr=np.array(["a"]),
+             q=np.zeros((1, 3)), coarse=np.zeros((2048, 3)))
+    with pytest.raises(ValueError, match="obs_rlpr: expected integers"):
+        load_policy(path)

@@ -24,10 +24,11 @@ def move(pose: np.ndarray, action: int, params: SimParams, rng: np.random.Genera
     A turn changes the heading by ``turn_angle`` and moves ``turn_forward`` along the mean
     heading of the step; forward moves ``forward_step``. Gaussian noise: the distance by
     ``distance_noise`` (relative), the turn by ``turn_noise`` (relative), and every action's
-    heading by ``heading_noise`` (absolute). Two normals are drawn per step, whatever the
-    action, so the random stream does not depend on the actions taken.
+    heading by ``heading_noise`` (absolute), three independent normals. All three are drawn
+    every step, whatever the action, so the random stream does not depend on the actions.
     """
     n_distance = rng.standard_normal()
+    n_turn = rng.standard_normal()
     n_heading = rng.standard_normal()
     if action == FORWARD:
         distance, turn = params.forward_step, 0.0
@@ -40,7 +41,7 @@ def move(pose: np.ndarray, action: int, params: SimParams, rng: np.random.Genera
     else:  # TURN_RIGHT
         distance, turn = params.turn_forward, -params.turn_angle
     distance *= 1.0 + params.distance_noise * n_distance
-    turn = turn * (1.0 + params.turn_noise * n_heading) + params.heading_noise * n_heading
+    turn = turn * (1.0 + params.turn_noise * n_turn) + params.heading_noise * n_heading
     mid = pose[2] + 0.5 * turn
     pose[0] += distance * math.cos(mid)
     pose[1] += distance * math.sin(mid)
