@@ -3,13 +3,18 @@
 # whole suite: lint, type check, then pytest (browser tests included, never skipped).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! [ -x /usr/bin/chromium ]; then
-  SUDO=""
-  [ "$(id -u)" -ne 0 ] && SUDO=sudo
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO=sudo
+apt_install() {
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$@" >/dev/null
+}
+# Debian's chromium for the browser tests (never Playwright's own download: it cannot work here)
+[ -x /usr/bin/chromium ] || apt_install chromium
+if ! [ -x .venv/bin/python ]; then
+  # a bare Debian/Ubuntu python3 lacks ensurepip until python3-venv is installed
+  python3 -m venv .venv 2>/dev/null || { rm -rf .venv; apt_install python3-venv; python3 -m venv .venv; }
 fi
-[ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
 .venv/bin/ruff check .
