@@ -1,0 +1,405 @@
+"""The world editor (app/web/editor.py). In a real Chromium: build a small room by clicks on
+the scene and drags, watch the problems list empty, save it, find it in storage and
+GET /api/worlds, train on it; problems name their cause, a taken landmark id is refused.
+Without a browser: the click, drag and save handlers on a real viser server.
+
+Canvas clicks are aimed from two calibration clicks: the camera looks straight down with +y up,
+so ground points map to pixels by one scale and an offset, read off the rays the server got.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, cast
+
+import httpx
+import numpy as np
+import pytest
+import viser
+from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
+
+from app.storage import Storage
+from app.web.editor import ClientEditor, EditorRegistry, attach_editor, ground_point
+from app.web.live import LiveApp
+from rlpr.training import TrainConfig, new_state, run_training
+from sim.validate import reachability
+
+CONNECT_TIMEOUT_MS = 60_000
+ROOM = [(1.0, 1.0), (7.0, 1.0), (7.0, 5.0), (1.0, 5.0), (1.0, 1.0)]
+
+
+def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = "") -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what or condition}")
+
+
+@pytest.fixture
+def editors(live_app: LiveApp) -> Iterator[tuple[EditorRegistry, list[str]]]:
+    """The editor attached to the live app's viser server (until app/web/main.py does it)."""
+    saved: list[str] = []
+    registry = attach_editor(live_app.context.viser_server, live_app.app.state.api.storage,
+                             on_saved=saved.append)
+    yield registry, saved
+    for editor in registry.all():
+        editor.close()
+
+
+class Canvas:
+    """Pixels of the page for ground points, from two calibration clicks."""
+
+    def __init__(self, page: Page, viewer: FrameLocator, editor: ClientEditor) -> None:
+        self.page, self.editor = page, editor
+        box = viewer.locator("canvas").first.bounding_box()
+        assert box is not None
+        self.box = box
+        pixels = [(box["x"] + box["width"] * fx, box["y"] + box["height"] * fy)
+                  for fx, fy in ((0.15, 0.3), (0.5, 0.75))]
+        points = [self._clicked_ground(*pixel) for pixel in pixels]
+        (u1, v1), (u2, v2) = pixels
+        (x1, y1), (x2, y2) = points
+        self.scale_x, self.scale_y = (x2 - x1) / (u2 - u1), (y1 - y2) / (v2 - v1)
+        assert self.scale_x > 0 and abs(self.scale_x / self.scale_y - 1) < 0.02  # top-down
+        self.origin = (u1 - x1 / self.scale_x, v1 + y1 / self.scale_y)
+
+    def _clicked_ground(self, u: float, v: float) -> tuple[float, float]:
+        before = self.editor.last_ground_point
+        self.page.mouse.click(u, v)
+        point: tuple[float, float] = wait_for(
+            lambda: self.editor.last_ground_point != before and self.editor.last_ground_point,
+            what="the click to reach the editor")
+        return point
+
+    def pixel(self, x: float, y: float) -> tuple[float, float]:
+        return self.origin[0] + x / self.scale_x, self.origin[1] - y / self.scale_y
+
+    def click(self, x: float, y: float) -> None:
+        before = self.editor.last_ground_point
+        self.page.mouse.click(*self.pixel(x, y))
+        wait_for(lambda: self.editor.last_ground_point != before, what=f"click at ({x}, {y})")
+        got = self.editor.last_ground_point
+        assert got is not None and np.hypot(got[0] - x, got[1] - y) < 0.08, (x, y, got)
+
+    def drag(self, start: tuple[float, float], end: tuple[float, float], steps: int = 12) -> None:
+        (u0, v0), (u1, v1) = self.pixel(*start), self.pixel(*end)
+        self.page.wait_for_timeout(500)  # a node made just now must reach the page first
+        self.page.mouse.move(u0, v0)
+        self.page.mouse.down()
+        for k in range(1, steps + 1):
+            self.page.mouse.move(u0 + (u1 - u0) * k / steps, v0 + (v1 - v0) * k / steps)
+            self.page.wait_for_timeout(60)  # viser sends drag updates at ~20 Hz
+        self.page.wait_for_timeout(150)
+        self.page.mouse.up()
+
+
+def open_editor(browser: BrowserContext, live: LiveApp,
+                registry: EditorRegistry) -> tuple[Page, FrameLocator, ClientEditor]:
+    page = browser.new_page()
+    page.goto(live.url)
+    viewer = page.frame_locator("#viewer")
+    folder = viewer.get_by_text("Editor", exact=True)
+    expect(folder).to_be_visible(timeout=CONNECT_TIMEOUT_MS)
+    notice = viewer.locator(".mantine-Notification-root", has_text="Software WebGL")
+    if notice.count():  # SwiftShader's notice covers the top-left corner of the scene
+        notice.locator("button").click()
+        expect(notice).to_have_count(0)
+    (editor,) = wait_for(registry.all, what="the tab's editor")
+    folder.click()
+    viewer.get_by_role("checkbox", name="Edit mode").check()
+    expect(viewer.get_by_text("World editor", exact=True)).to_be_visible()
+    wait_for(lambda: editor.client.scene is not None and editor._scene.root.visible,
+             what="edit mode")
+    return page, viewer, editor
+
+
+def tool(viewer: FrameLocator, editor: ClientEditor, name: str) -> None:
+    viewer.get_by_role("button", name=name, exact=True).click()
+    wait_for(lambda: editor.tool_name == name, what=f"tool {name}")
+
+
+def field(viewer: FrameLocator, label: str) -> Any:
+    """The input of a labelled viser text or number field (see shared/notes/viser-facts.md)."""
+    row = viewer.get_by_text(label, exact=True).locator(
+        "xpath=ancestor::*[contains(@class, 'Flex-root')][1]")
+    return row.locator("input").last
+
+
+@pytest.mark.browser
+def test_build_save_and_train_a_room(
+    live_app: LiveApp, editors: tuple[EditorRegistry, list[str]], browser: BrowserContext,
+    screenshot: Callable[[Page, str], Path],
+) -> None:
+    registry, saved = editors
+    page, viewer, editor = open_editor(browser, live_app, registry)
+    problems = viewer.get_by_text("problems (red in the scene)", exact=False)
+    expect(problems).to_be_visible()  # an empty world: no walls, goal, start region
+
+    tool(viewer, editor, "Select")  # ground clicks do nothing with it: calibrate
+    canvas = Canvas(page, viewer, editor)
+    assert not editor.state.draft.walls
+
+    tool(viewer, editor, "Wall")
+    for x, y in ROOM:  # 5 clicks: 4 walls; the last joins the first end, ending the line
+        canvas.click(x, y)
+    wait_for(lambda: len(editor.state.draft.walls) == 4, what="four walls")
+    canvas.click(4.0, 1.0)  # a half wall between start and goal, dragged longer below
+    canvas.click(4.0, 2.5)
+    viewer.get_by_role("button", name="End line").click()
+    walls = [(w.start, w.end) for w in editor.state.draft.walls]
+    assert walls == [((1.0, 1.0), (7.0, 1.0)), ((7.0, 1.0), (7.0, 5.0)), ((7.0, 5.0), (1.0, 5.0)),
+                     ((1.0, 5.0), (1.0, 1.0)), ((4.0, 1.0), (4.0, 2.5))]
+    assert [w.landmark for w in editor.state.draft.walls] == [0, 1, 2, 3, 4]
+    canvas.drag((4.0, 2.5), (4.0, 3.5))  # its end sphere
+    wait_for(lambda: editor.state.draft.walls[4].end == (4.0, 3.5), what="the end dragged")
+
+    tool(viewer, editor, "Goal")
+    canvas.click(2.0, 3.5)
+    canvas.click(3.0, 4.5)
+    wait_for(lambda: editor.state.draft.goal is not None, what="a goal")
+    screenshot(page, "goal-drawn")
+    canvas.drag((2.5, 4.0), (5.5, 4.0))  # move it to the other side of the half wall
+    goal = ((5.0, 3.5), (6.0, 3.5), (6.0, 4.5), (5.0, 4.5))
+    wait_for(lambda: editor.state.draft.goal == goal, what="the goal dragged")
+
+    tool(viewer, editor, "Start")
+    canvas.click(1.5, 1.5)
+    canvas.click(3.0, 3.0)
+    wait_for(lambda: len(editor.state.draft.start_regions) == 1, what="a start region")
+    viewer.get_by_role("button", name="Undo").click()
+    wait_for(lambda: editor.state.draft.start_regions == (), what="undo")
+    viewer.get_by_role("button", name="Redo").click()
+    wait_for(lambda: len(editor.state.draft.start_regions) == 1, what="redo")
+
+    expect(viewer.get_by_text("No problems", exact=False)).to_be_visible(timeout=10_000)
+    assert editor.wait_validated() == []
+    name = field(viewer, "Name")
+    name.fill("test-room")
+    name.press("Enter")
+    wait_for(lambda: editor.state.draft.name == "test-room", what="the name")
+    page.wait_for_timeout(500)
+    screenshot(page, "built")
+
+    viewer.get_by_role("button", name="Save world").click()
+    expect(viewer.get_by_text("Saved 'test-room' (new)", exact=False)).to_be_visible()
+    assert saved == ["test-room"]
+    storage = live_app.app.state.api.storage
+    world = storage.read_world("test-room")
+    listed = httpx.get(f"{live_app.url}api/worlds", timeout=10).json()
+    assert {"name": "test-room", "origin": "user", "url": "/api/worlds/test-room"} in listed
+    served = httpx.get(f"{live_app.url}api/worlds/test-room", timeout=10).json()
+    assert served == world.model_dump(mode="json")
+    assert len(world.walls) == 5 and world.walls[4].end == (4.0, 3.5)
+
+    assert reachability(world).reachable
+    trained = run_training(new_state(TrainConfig(episodes=300, seed=1), world))
+    rows = trained.table.num_rows
+    assert trained.episodes_done == 300 and rows > 0
+    assert np.isfinite(trained.table.values[:rows]).all()
+    assert np.isfinite(trained.table.coarse).all()
+
+
+@pytest.mark.browser
+def test_problems_name_their_cause_and_a_taken_landmark_id_is_refused(
+    live_app: LiveApp, editors: tuple[EditorRegistry, list[str]], browser: BrowserContext,
+    screenshot: Callable[[Page, str], Path],
+) -> None:
+    registry, _ = editors
+    page, viewer, editor = open_editor(browser, live_app, registry)
+    tool(viewer, editor, "Select")
+    canvas = Canvas(page, viewer, editor)
+    tool(viewer, editor, "Wall")
+    for x, y in [(1.0, 1.0), (5.0, 1.0), (5.0, 4.0), (1.0, 4.0), (1.0, 1.0)]:
+        canvas.click(x, y)
+    tool(viewer, editor, "Goal")
+    canvas.click(3.5, 2.5)
+    canvas.click(4.5, 3.5)
+    tool(viewer, editor, "Start")
+    canvas.click(1.5, 1.5)
+    canvas.click(2.5, 2.5)
+    expect(viewer.get_by_text("No problems", exact=False)).to_be_visible()
+    tool(viewer, editor, "Wall")  # the geometry is checked once the world is complete
+    canvas.click(3.0, 0.5)  # a wall crossing wall 0
+    canvas.click(3.0, 2.0)
+    viewer.get_by_role("button", name="End line").click()
+    crossing = viewer.get_by_text("it crosses walls[4]", exact=False)
+    expect(crossing).to_be_visible()
+    crossing.scroll_into_view_if_needed()
+    page.wait_for_timeout(500)
+    screenshot(page, "crossing")
+
+    tool(viewer, editor, "Select")
+    canvas.click(3.0, 3.99)  # on wall 2, away from its ends
+    wait_for(lambda: editor.state.selected == 2, what="wall 2 selected")
+    expect(viewer.get_by_text("Wall 2", exact=False).first).to_be_visible()
+    landmark = field(viewer, "Landmark id")
+    landmark.fill("1")
+    landmark.press("Enter")
+    expect(viewer.get_by_text("taken by wall 1", exact=False)).to_be_visible()
+    assert editor.state.draft.walls[2].landmark == 2
+
+    tool(viewer, editor, "Delete")
+    canvas.click(3.0, 1.5)  # on the crossing wall
+    wait_for(lambda: len(editor.state.draft.walls) == 4, what="the wall deleted")
+    expect(viewer.get_by_text("it crosses walls", exact=False)).to_have_count(0)
+
+
+# --- the handlers without a browser ----------------------------------------------------------
+
+
+@pytest.fixture
+def viser_server() -> Iterator[viser.ViserServer]:
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield server
+    server.stop()
+
+
+def make_editor(server: viser.ViserServer, storage: Storage, **options: Any) -> ClientEditor:
+    """An editor drawing on the server's shared scene and panel, as a tab's would."""
+    camera = SimpleNamespace(position=None, look_at=None, up_direction=None)
+    client = SimpleNamespace(scene=server.scene, gui=server.gui, camera=camera, client_id=7)
+    return ClientEditor(cast(Any, client), storage, **options)
+
+
+def build_room(editor: ClientEditor) -> None:
+    for x, y in ROOM:
+        editor.ground_click((x + 0.04, y - 0.03))  # snapped to the 0.25 m grid
+    editor.set_tool("Goal")
+    editor.ground_click((5.0, 3.5))
+    editor.ground_click((6.0, 4.5))
+    editor.set_tool("Start")
+    editor.ground_click((1.5, 1.5))
+    editor.ground_click((3.0, 3.0))
+
+
+def test_ground_point_meets_the_ray_with_z_0() -> None:
+    assert ground_point((1.0, 2.0, 10.0), (0.1, -0.2, -1.0)) == pytest.approx((2.0, 0.0))
+    assert ground_point((1.0, 2.0, 10.0), (0.0, 0.0, 1.0)) is None  # away from the ground
+    assert ground_point((1.0, 2.0, -1.0), (0.0, 0.0, -1.0)) is None  # below it already
+
+
+def test_clicks_and_drags_edit_the_world(viser_server: viser.ViserServer, tmp_path: Path) -> None:
+    editor = make_editor(viser_server, Storage(tmp_path))
+    try:
+        editor.ground_click((1.0, 1.0))
+        assert not editor.state.draft.walls  # the first point of a line is pending
+        build_room(editor)
+        assert [w.start for w in editor.state.draft.walls] == ROOM[:4]
+        assert editor.wait_validated() == []
+        assert "No problems" in editor.problems.content
+        before = editor.state.draft
+        goal = ("goal", 0, None)
+        editor.dragged(goal, "start", (5.5, 4.0, 0.07), (5.5, 4.0, 0.07))
+        for k in range(1, 5):  # updates report the pointer; moves count from the start
+            editor.dragged(goal, "update", (5.5 - k, 4.0, 0.07), (5.5 - k * 0.26, 4.0, 0.07))
+        editor.dragged(goal, "end", (4.5, 4.0, 0.07), (4.46, 4.0, 0.07))
+        assert editor.state.draft.goal == ((4.0, 3.5), (5.0, 3.5), (5.0, 4.5), (4.0, 4.5))
+        wall = ("wall", 2, None)  # the top wall, pulled down onto y = 3 between start and goal
+        editor.dragged(wall, "start", (4.0, 5.0, 0.09), (4.0, 5.0, 0.09))
+        editor.dragged(wall, "end", (4.0, 5.0, 0.09), (4.1, 3.02, 0.09))
+        assert [w.start for w in editor.state.draft.walls[2:]] == [(7.0, 3.0), (1.0, 5.0)]
+        problems = editor.wait_validated()
+        assert [(p.cause.label, p.problem.found) for p in problems] == [
+            ("start region 0", "the goal unreachable from it")]
+        assert editor.state.undo() and editor.state.undo() and editor.state.draft == before
+        editor.set_tool("Delete")
+        editor.goal_clicked()
+        assert editor.state.draft.goal is None
+        editor.set_tool("Select")
+        editor.wall_clicked(2)
+        assert editor.state.selected == 2 and "Wall 2" in editor.selection.content
+    finally:
+        editor.close()
+
+
+def test_save_refuses_problems_and_built_in_names_and_confirms_replacing(
+    viser_server: viser.ViserServer, tmp_path: Path,
+) -> None:
+    saved: list[str] = []
+    storage = Storage(tmp_path)
+    editor = make_editor(viser_server, storage, on_saved=saved.append)
+    try:
+        editor._apply(editor.save_world)
+        assert editor.message == "Refused: fix the 3 problems first" and saved == []
+        build_room(editor)
+        editor.state.set_name("office")
+        editor._apply(editor.save_world)
+        assert "built-in world and read-only" in editor.message
+        editor.state.set_name("my-room")
+        editor._apply(editor.save_world)
+        assert saved == ["my-room"] and "(new)" in editor.message
+        assert storage.read_world("my-room") == editor.state.to_world()
+        assert "my-room" in editor.begin_with.options
+        editor.state.add_wall((4, 1), (4, 3))
+        editor._apply(editor.save_world)
+        assert "click Save world again" in editor.message and saved == ["my-room"]
+        editor._apply(editor.save_world)
+        assert saved == ["my-room", "my-room"] and "(replaced)" in editor.message
+        assert len(storage.read_world("my-room").walls) == 5
+    finally:
+        editor.close()
+
+
+def test_save_needs_the_write_token_when_there_is_one(
+    viser_server: viser.ViserServer, tmp_path: Path,
+) -> None:
+    storage = Storage(tmp_path)
+    closed = make_editor(viser_server, storage, read_only=True)
+    build_room(closed)
+    closed._apply(closed.save_world)
+    closed.close()
+    assert "saving is off" in closed.message
+    guarded = make_editor(viser_server, storage, write_token="s3cret")  # the next tab
+    try:
+        build_room(guarded)
+        guarded._apply(guarded.save_world)
+        assert "write token" in guarded.message
+        assert [e.origin for e in storage.list_worlds()] == ["built-in"] * len(
+            storage.builtin_names())
+        setattr(guarded.token, "value", "s3cret")  # noqa: B010  (typed read-only)
+        guarded._apply(guarded.save_world)
+        assert storage.find_world("my-world").origin == "user"
+    finally:
+        guarded.close()
+
+
+def test_copy_of_a_stored_world_and_new_world(viser_server: viser.ViserServer,
+                                              tmp_path: Path) -> None:
+    editor = make_editor(viser_server, Storage(tmp_path))
+    try:
+        setattr(editor.begin_with, "value", "office")  # noqa: B010  (typed read-only)
+        editor._apply(editor._new_world)
+        assert editor.state.draft.name == "office-copy" and editor.name.value == "office-copy"
+        assert editor.client.camera.position is not None  # fitted to the copy
+        assert editor.state.to_world().walls == Storage(tmp_path).read_world("office").walls
+        assert editor.fit_bounds.value is False  # a copy keeps its bounds
+        setattr(editor.fit_bounds, "value", True)  # noqa: B010  (typed read-only)
+        editor._on_fit_bounds()
+        assert editor.state.draft.fixed_bounds is None
+        editor.state.undo()
+        setattr(editor.begin_with, "value", "empty world")  # noqa: B010  (typed read-only)
+        editor._apply(editor._new_world)
+        assert not editor.state.draft.walls
+        assert editor.state.undo() and editor.state.draft.name == "office-copy"
+    finally:
+        editor.close()
+
+
+def test_closing_stops_the_validator(viser_server: viser.ViserServer, tmp_path: Path) -> None:
+    registry = EditorRegistry()
+    editor = make_editor(viser_server, Storage(tmp_path))
+    registry.add(editor)
+    assert registry.get(7) is editor
+    registry.remove(7)
+    assert registry.get(7) is None
+    editor._validator.join(5)
+    assert not editor._validator.is_alive()
