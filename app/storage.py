@@ -146,6 +146,10 @@ class Storage:
         self.root = Path(root)
         self.builtin_worlds = Path(builtin_worlds)
         self._lock = threading.Lock()
+        # policy file -> ((inode, mtime_ns, size), kind, meta, problem): listing the policies
+        # loads a file again only when it has changed
+        self._policy_cache: dict[Path, tuple[tuple[int, int, int], PolicyKind | None,
+                                             dict[str, Any], str | None]] = {}
 
     @property
     def worlds_dir(self) -> Path:
@@ -242,7 +246,11 @@ class Storage:
         return self.policies_dir / f"{check_name(name, 'policy')}.npz"
 
     def list_policies(self) -> list[PolicyEntry]:
-        return [self._policy_entry(p) for p in _named_files(self.policies_dir, ".npz")]
+        paths = _named_files(self.policies_dir, ".npz")
+        with self._lock:  # forget files that are gone
+            for gone in set(self._policy_cache) - set(paths):
+                del self._policy_cache[gone]
+        return [self._policy_entry(p) for p in paths]
 
     def find_policy(self, name: str) -> Path:
         path = self._policy_path(name)
@@ -257,12 +265,22 @@ class Storage:
         return self._policy_entry(self.find_policy(name))
 
     def _policy_entry(self, path: Path) -> PolicyEntry:
+        """What ``path`` holds; loaded once per version of the file (inode, mtime, size: an
+        atomic replace makes a new inode)."""
         stat = path.stat()
-        try:
-            kind, meta = _load_policy_file(path)
-        except InvalidContent as error:
-            return PolicyEntry(path.stem, None, stat.st_size, stat.st_mtime, {}, str(error))
-        return PolicyEntry(path.stem, kind, stat.st_size, stat.st_mtime, meta)
+        version = (stat.st_ino, stat.st_mtime_ns, stat.st_size)
+        cached = self._policy_cache.get(path)
+        if cached is not None and cached[0] == version:
+            _, kind, meta, problem = cached
+        else:
+            try:
+                kind, meta = _load_policy_file(path)
+                problem = None
+            except InvalidContent as error:
+                kind, meta, problem = None, {}, str(error)
+            with self._lock:
+                self._policy_cache[path] = (version, kind, meta, problem)
+        return PolicyEntry(path.stem, kind, stat.st_size, stat.st_mtime, dict(meta), problem)
 
     def save_policy(self, name: str, data: bytes, *, create: bool) -> tuple[PolicyEntry, bool]:
         """Check ``data`` loads as a policy (from a temporary file), then save it atomically.
@@ -277,7 +295,7 @@ class Storage:
         try:
             atomic_write_bytes(staged, data)
             try:
-                _load_policy_file(staged)
+                kind, meta = _load_policy_file(staged)
             except InvalidContent as error:
                 raise InvalidContent(str(error).replace(str(staged), f"policy {name!r}")) from None
             with self._lock:
@@ -285,6 +303,9 @@ class Storage:
                 if create and existed:
                     raise AlreadyExists(f"policy {name!r} exists already; PUT replaces it")
                 atomic_write_bytes(path, data)
+                stat = path.stat()  # what was just checked is what the listing reports
+                version = (stat.st_ino, stat.st_mtime_ns, stat.st_size)
+                self._policy_cache[path] = (version, kind, meta, None)
         finally:
             staged.unlink(missing_ok=True)
         return self._policy_entry(path), not existed
@@ -366,13 +387,15 @@ def _read_json_object(path: Path) -> dict[str, Any]:
 def _check_archive(path: Path) -> set[str]:
     """Refuse archives numpy should not open: too many members, encrypted or unusual
     compression, or arrays unpacking to more than :data:`MAX_POLICY_UNPACKED`. Returns the
-    member names."""
-    if not zipfile.is_zipfile(path):
-        raise InvalidContent(f"{path}: expected an npz archive (a zip file), found other bytes")
+    member names. (Whether the arrays make a policy is for :mod:`rlpr.policy` and
+    :mod:`rlpr.transfer` to say; these limits are what they do not check.)"""
     try:
         with zipfile.ZipFile(path) as archive:
             members = archive.infolist()
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+    except zipfile.BadZipFile:
+        raise InvalidContent(f"{path}: expected an npz archive (a zip file), found other "
+                             "bytes") from None
+    except (OSError, ValueError, EOFError) as error:
         raise InvalidContent(f"{path}: not a readable npz archive ({error})") from None
     if len(members) > MAX_POLICY_MEMBERS:
         raise InvalidContent(f"{path}: expected at most {MAX_POLICY_MEMBERS} arrays, "

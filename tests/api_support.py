@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import httpx
 import numpy as np
 from fastapi.testclient import TestClient
 
@@ -26,7 +27,19 @@ def make_client(data_dir: Path, **settings: Any) -> TestClient:
     """A client of the app; ``with`` is not used, so the lifespan (viser) never starts: the
     worlds, policies and runs routes do not need it."""
     app = create_app(WebSettings(port=0, max_jobs=1, data_dir=data_dir, **settings))
-    return TestClient(app, raise_server_exceptions=False)
+    client = TestClient(app, raise_server_exceptions=False)
+    client.event_hooks = {"request": [_upload_type]}
+    return client
+
+
+def _upload_type(request: httpx.Request) -> None:
+    """Give a raw upload without a Content-Type the one its route needs, as a real client
+    sends it (``curl -H 'Content-Type: ...'``); tests of that check set one explicitly."""
+    if request.method in ("POST", "PUT") and "content-type" not in request.headers:
+        if request.url.path.startswith("/api/policies/"):
+            request.headers["Content-Type"] = "application/octet-stream"
+        elif request.url.path.startswith("/api/worlds"):
+            request.headers["Content-Type"] = "application/json"
 
 
 def world_json(name: str = "mine", base: str = "office") -> dict[str, Any]:

@@ -3,7 +3,8 @@
 :class:`ApiState` is built once by ``app.web.main.create_app`` and kept on ``app.state.api``.
 Writes (POST, PUT, DELETE) take :data:`WriteAccess`: open when the server listens on a
 loopback address and no token is set; otherwise they need ``Authorization: Bearer <token>``,
-compared in constant time. Reads stay open.
+compared in constant time. A write from another site's page (a foreign ``Origin``) is refused
+whatever its token. Reads stay open.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from app.api.guard import foreign_origin
 from app.storage import Storage
 
 _bearer = HTTPBearer(
@@ -48,6 +50,12 @@ class ApiState:
         """Writes need no token: loopback only, and nobody asked for one."""
         return self.token is None and is_loopback(self.host)
 
+    def token_ok(self, presented: str | None) -> bool:
+        """Whether ``presented`` is this server's token (constant-time comparison)."""
+        if self.token is None or presented is None:
+            return False
+        return secrets.compare_digest(presented.encode(), self.token.encode())
+
 
 def get_api_state(request: Request) -> ApiState:
     state: ApiState = request.app.state.api
@@ -65,10 +73,16 @@ StorageDep = Annotated[Storage, Depends(get_storage)]
 
 
 def require_write_access(
+    request: Request,
     state: State,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
     """403/401 unless this request may write (see the module docstring)."""
+    origin = foreign_origin(request.headers)
+    if origin is not None:
+        raise HTTPException(
+            403, f"cross-site write refused: the request comes from a page of {origin[:100]!r}, "
+            f"not of this server ({request.headers.get('host', '')[:100]})")
     if state.writes_open:
         return
     if state.token is None:  # bound to a network without a token: fail closed
@@ -80,7 +94,7 @@ def require_write_access(
             401, "this server needs a token for writes: send 'Authorization: Bearer <token>' "
             "(the token is printed when the server starts)",
             headers={"WWW-Authenticate": "Bearer"})
-    if not secrets.compare_digest(credentials.credentials.encode(), state.token.encode()):
+    if not state.token_ok(credentials.credentials):
         raise HTTPException(403, "wrong token", headers={"WWW-Authenticate": "Bearer"})
 
 

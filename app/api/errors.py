@@ -82,10 +82,12 @@ ERROR_RESPONSES: dict[int | str, dict[str, object]] = {
     code: {"model": ErrorBody, "description": text}
     for code, text in (
         (401, "a write without a token where one is needed"),
-        (403, "a wrong token, or a built-in world"),
+        (403, "a wrong token, a write from another site's page, or a built-in world"),
         (404, "no such world, policy or run"),
         (409, "the name is taken, reserved or built-in; or a stored file is broken"),
         (413, "the body is larger than the limit"),
+        (415, "a write body without its Content-Type (application/json for a world, "
+         "application/octet-stream for a policy)"),
         (422, "a bad name, or an invalid world or policy"),
     )
 }

@@ -18,6 +18,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import StorageDep, WriteAccess
 from app.api.errors import ERROR_RESPONSES
+from app.api.guard import media_type
 from app.api.limits import read_body
 from app.storage import MAX_POLICY_UPLOAD, AlreadyExists, PolicyEntry, check_name
 from sim.world import NAME_PATTERN
@@ -45,6 +46,7 @@ def _checked_name(name: PolicyName) -> str:
 
 
 CheckedName = Annotated[str, Depends(_checked_name)]
+NpzBody = media_type("application/octet-stream", "policy upload")
 
 
 class PolicyInfo(BaseModel):
@@ -121,7 +123,8 @@ async def _save(storage: StorageDep, name: str, request: Request, create: bool,
     return PolicySaved(**_info(entry).model_dump(), created=created)
 
 
-@router.post("/{name}", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess],
+@router.post("/{name}", status_code=status.HTTP_201_CREATED,
+             dependencies=[WriteAccess, NpzBody],
              openapi_extra=_UPLOAD_BODY)
 async def upload_policy(storage: StorageDep, name: CheckedName, request: Request,
                         response: Response) -> PolicySaved:
@@ -129,7 +132,7 @@ async def upload_policy(storage: StorageDep, name: CheckedName, request: Request
     return await _save(storage, name, request, True, response)
 
 
-@router.put("/{name}", dependencies=[WriteAccess], openapi_extra=_UPLOAD_BODY,
+@router.put("/{name}", dependencies=[WriteAccess, NpzBody], openapi_extra=_UPLOAD_BODY,
             responses={201: {"model": PolicySaved, "description": "created"}})
 async def put_policy(storage: StorageDep, name: CheckedName, request: Request,
                      response: Response) -> PolicySaved:

@@ -15,6 +15,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import StorageDep, WriteAccess
 from app.api.errors import ERROR_RESPONSES
+from app.api.guard import media_type
 from app.api.limits import read_body
 from app.storage import InvalidContent, WorldEntry, check_name
 from sim.loading import MAX_FILE_BYTES
@@ -35,6 +36,7 @@ def _checked_name(name: WorldName) -> str:
 
 CheckedName = Annotated[str, Depends(_checked_name)]
 """The ``{name}`` of the path, checked before any body is read."""
+JsonBody = media_type("application/json", "world")
 _WORLD_BODY: dict[str, Any] = {
     "requestBody": {
         "required": True,
@@ -87,7 +89,7 @@ def get_world(storage: StorageDep, name: CheckedName) -> World:
     return storage.read_world(name)
 
 
-@router.post("", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess],
+@router.post("", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess, JsonBody],
              openapi_extra=_WORLD_BODY)
 def create_world(storage: StorageDep, world: WorldBody, response: Response) -> WorldSaved:
     """Save a new user world under its ``name``; 409 when the name is taken or built-in."""
@@ -96,7 +98,7 @@ def create_world(storage: StorageDep, world: WorldBody, response: Response) -> W
     return WorldSaved(**_summary(entry).model_dump(), created=True)
 
 
-@router.put("/{name}", dependencies=[WriteAccess], openapi_extra=_WORLD_BODY,
+@router.put("/{name}", dependencies=[WriteAccess, JsonBody], openapi_extra=_WORLD_BODY,
             responses={201: {"model": WorldSaved, "description": "created"}})
 def put_world(storage: StorageDep, name: CheckedName, world: WorldBody,
               response: Response) -> WorldSaved:

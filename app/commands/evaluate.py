@@ -10,7 +10,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from app.commands.train import add_world_and_noise_arguments, load_world_arg, sim_config_from_args
-from app.errors import UserError
+from app.errors import UserError, first_line
 
 
 def register(subparsers: Any) -> None:
@@ -41,11 +41,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(run=run)
 
 
-def _first_line(error: Exception) -> str:
-    text = str(error)
-    return text.splitlines()[0] if text else type(error).__name__
-
-
 def _eval_config(args: argparse.Namespace) -> Any:
     from rlpr.evaluation import EvalConfig
 
@@ -73,7 +68,7 @@ def _sim_config(args: argparse.Namespace, meta: dict[str, Any], num_actions: int
                                          "escape_actions": num_actions == 5})
     except ValidationError as error:
         raise UserError(f"{args.policy}: meta 'train_config.sim' is not a valid simulator "
-                        f"configuration ({_first_line(error)})") from None
+                        f"configuration ({first_line(error)})") from None
 
 
 def _check_output(path: Path | None) -> None:
@@ -95,12 +90,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         policy, meta = load_any_policy_with_meta(args.policy)
     except (ValueError, OSError) as error:
-        raise UserError(_first_line(error)) from None
+        raise UserError(first_line(error)) from None
     sim = _sim_config(args, meta, policy.table.values.shape[1])
     try:
         evaluation = evaluate(policy, world, sim, config, near_depth_of(meta))
     except ValueError as error:
-        raise UserError(f"{args.policy} in {world.name}: {_first_line(error)}") from None
+        raise UserError(f"{args.policy} in {world.name}: {first_line(error)}") from None
     result: dict[str, Any] = {
         "policy": str(args.policy), "kind": policy.kind, "variant": policy.variant,
         "world": world.name, "rho": sim.rho, "prolongation": sim.prolongation,

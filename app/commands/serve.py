@@ -12,6 +12,7 @@ import time
 import webbrowser
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import uvicorn
 
@@ -32,8 +33,9 @@ def register(subparsers: Any) -> None:
     add("--data-dir", type=Path, default=None,
         help="user worlds, policies and runs (default: the per-user data folder)")
     add("--token", default=None,
-        help="token that API writes (POST/PUT/DELETE) need as 'Authorization: Bearer TOKEN'; "
-        "generated and printed when --host is not a loopback address")
+        help="token that API writes (POST/PUT/DELETE) need as 'Authorization: Bearer TOKEN', "
+        "and the viewer as /?token=TOKEN; generated and printed when --host is not a "
+        "loopback address")
     add("--shared", action="store_true", help="one presenter session shown to every tab")
     add("--no-browser", action="store_true", help="do not open a browser")
     parser.set_defaults(run=run)
@@ -94,10 +96,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
     if token is not None:
         print(f"API writes need the header 'Authorization: Bearer {token}'", flush=True)
+        print(f"the viewer needs the token too: open {url}?token={quote(token, safe='')}",
+              flush=True)
     if settings.shared:
         print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}")
     if not args.no_browser and has_display():
-        threading.Thread(target=_open_when_started, args=(server, url), daemon=True).start()
+        opened = url if token is None else f"{url}?token={quote(token, safe='')}"
+        threading.Thread(target=_open_when_started, args=(server, opened), daemon=True).start()
     server.run(sockets=[sock])
     return 0
 

@@ -13,6 +13,7 @@ from typing import Any
 
 import viser
 
+from app.errors import first_line
 from app.web.commands import Command, SetView
 from app.web.controller import TRANSFER_METHODS, SessionController
 from app.web.controls import by_person
@@ -20,10 +21,6 @@ from app.web.view import InfoPanel, ViewOptions
 
 log = logging.getLogger(__name__)
 Send = Callable[[Command], Any]
-
-
-def _first_line(error: Exception) -> str:
-    return (str(error).splitlines() or [type(error).__name__])[0]
 
 
 def default_policy_name(world: str, episodes: int) -> str:
@@ -100,13 +97,13 @@ class ActionPanel:
         try:
             self._controller.train(episodes)
         except Exception as error:  # shown to the person, never a traceback
-            self._info.training_progress(1.0, f"**Not started:** {_first_line(error)}")
+            self._info.training_progress(1.0, f"**Not started:** {first_line(error)}")
 
     def _on_save(self) -> None:
         try:
             path = self._controller.save(str(self.policy_name.value).strip())
         except Exception as error:
-            self.policy_message.content = f"**Not saved:** {_first_line(error)}"
+            self.policy_message.content = f"**Not saved:** {first_line(error)}"
             return
         self.policy_message.content = f"Saved `{path}`."
         self._refresh_saved()
@@ -120,7 +117,7 @@ class ActionPanel:
         try:
             label = self._controller.load(name)
         except Exception as error:
-            self.policy_message.content = f"**Not loaded:** {_first_line(error)}"
+            self.policy_message.content = f"**Not loaded:** {first_line(error)}"
             return
         self.policy_message.content = f"Driving with {label}."
 
@@ -142,7 +139,7 @@ class ActionPanel:
         try:
             result = self._controller.transfer(str(self.target.value), method)
         except Exception as error:
-            self._info.show_transfer(f"**Transfer not done:** {_first_line(error)}")
+            self._info.show_transfer(f"**Transfer not done:** {first_line(error)}")
             return
         self._info.show_transfer(result)
 

@@ -11,6 +11,8 @@ import viser
 from fastapi import APIRouter, Header, HTTPException
 from pydantic import BaseModel, Field
 
+from app.api.deps import WriteAccess
+from app.api.guard import media_type
 from app.web.context import Context
 from app.web.jobs import JobInfo
 from app.web.session import Command, Pause, Play, Reset, Session, SessionState, SetSpeed, Step
@@ -23,7 +25,8 @@ class Health(BaseModel):
     status: Literal["ok"]
     viser_version: str
     world: str
-    world_source: str
+    world_source: str = Field(description="The world file's name (not its folder), or "
+                              "'placeholder'.")
     shared: bool
     sessions: int
 
@@ -57,7 +60,7 @@ def health(context: Context) -> Health:
         status="ok",
         viser_version=viser.__version__,
         world=context.world.name,
-        world_source=context.world.source,
+        world_source=context.world.source_name,
         shared=context.settings.shared,
         sessions=len(context.hub.sessions()),
     )
@@ -80,15 +83,17 @@ def session_state(context: Context, session_id: str) -> SessionState:
     return _session(context, session_id).state
 
 
-@router.post("/sessions/{session_id}/commands")
+@router.post("/sessions/{session_id}/commands",
+             dependencies=[WriteAccess, media_type("application/json", "a command")])
 def session_command(
     context: Context,
     session_id: str,
     request: CommandRequest,
     x_presenter_token: Annotated[str | None, Header()] = None,
 ) -> SessionState:
-    """Send a command and return the state once the session thread has applied it. In
-    shared mode the presenter token must come in the ``X-Presenter-Token`` header."""
+    """Send a command and return the state once the session thread has applied it. Where
+    writes need the API token (docs/api.md), so does this; in shared mode the presenter token
+    must come in the ``X-Presenter-Token`` header too."""
     session = _session(context, session_id)
     if context.settings.shared and not secrets.compare_digest(
         x_presenter_token or "", context.settings.presenter_token

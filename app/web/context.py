@@ -1,4 +1,5 @@
-"""What request handlers share: settings, the world, the session hub, the job pool."""
+"""What request handlers share: settings, the world, the session hub, the job pool, the data
+folder."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import Annotated
 import viser
 from fastapi import Depends, Request
 
+from app.storage import Storage
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
 from app.web.settings import WebSettings
@@ -21,6 +23,7 @@ class WebContext:
     viser_server: viser.ViserServer
     hub: SessionHub
     jobs: JobPool
+    storage: Storage | None = None  # the one the REST API uses (app.state.api.storage)
 
 
 def get_context(request: Request) -> WebContext:

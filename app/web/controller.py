@@ -24,9 +24,10 @@ from app.web.jobs import Job, JobContext, JobPool
 from app.web.learner import Learner, LearnerSnapshot
 from app.web.session import Session
 from app.web.worlds import WorldView, list_world_names, load_world_view
-from rlpr.evaluation import load_any_policy
+from rlpr.evaluation import LoadedPolicy, load_any_policy
 from rlpr.policy import Policy, policy_bytes
 from rlpr.qtable import QTable, new_table
+from rlpr.regions import num_bits
 from rlpr.training import TestBlock, TrainConfig, new_state, run_training
 from rlpr.transfer import (
     TransferredPolicy,
@@ -35,6 +36,7 @@ from rlpr.transfer import (
     vote_transfer,
     weighted_transfer,
 )
+from sim.config import SimConfig
 
 log = logging.getLogger(__name__)
 TIMEOUT = 30.0
@@ -121,11 +123,14 @@ def rlpr_only_table(snapshot: LearnerSnapshot, q_prime: np.ndarray) -> QTable:
 class SessionController:
     """Background training, policies and transfer for one session."""
 
-    def __init__(self, session: Session, jobs: JobPool, data_dir: Path | None,
+    def __init__(self, session: Session, jobs: JobPool, storage: Storage | Path | None,
                  listener: TrainingListener) -> None:
+        """``storage``: the app's data folder (the one the REST API uses, so saves share
+        its lock), or a folder to open one on (None: the per-user one)."""
         self.session = session
         self.jobs = jobs
-        self.storage = Storage(data_dir or default_data_dir())  # as the REST API does
+        self.storage = storage if isinstance(storage, Storage) else \
+            Storage(storage or default_data_dir())
         self.listener = listener
         self.curve: list[CurvePoint] = []
         self.job: Job[QTable] | None = None
@@ -199,13 +204,21 @@ class SessionController:
         return str(storage.policies_dir / f"{name}.npz")
 
     def load(self, name: str) -> str:
-        """Drive with a saved policy (tabular, GRLPR or rlpr-only); returns a label."""
+        """Drive with a saved policy (tabular, GRLPR or rlpr-only); returns a label.
+        ValueError (nothing adopted) for a policy that does not fit the session."""
         storage = self.storage
         try:
             path = storage.find_policy(name)
+            meta = storage.policy_entry(name).meta
         except StorageError as error:
             raise ValueError(str(error)) from None
+        sim = self.session.state.sim
+        # before loading: an rlpr-only table is built as wide as meta says
+        if meta.get("num_rays", sim.num_rays) != sim.num_rays:
+            raise ValueError(f"policy {name!r} has {str(meta['num_rays'])[:20]} landmark "
+                             f"scans, the session {sim.num_rays}")
         loaded = load_any_policy(path)
+        check_fits(loaded, sim, f"policy {name!r}")
         label = f"policy {name} ({loaded.kind})"
         self.session.send(AdoptPolicy(loaded.table, loaded.variant,  # type: ignore[arg-type]
                                       loaded.grlpr, label)).result(TIMEOUT)
@@ -237,6 +250,26 @@ class SessionController:
         self.session.send(Play()).result(TIMEOUT)
         return TransferResult(method, world.name, conf, snapshot.table.num_rows, with_data,
                               int(snapshot.table.coarse.shape[0]))
+
+
+def check_fits(policy: LoadedPolicy, sim: SimConfig, what: str = "the policy") -> None:
+    """ValueError unless ``policy``'s table fits a simulator with ``sim``: one key column per
+    landmark scan plus psi_r, one value column per action, the psi_r codes of its variant
+    (the check of :func:`rlpr.evaluation.evaluate`; the compiled lookup would read out of
+    bounds otherwise)."""
+    table = policy.table
+    if table.keys.shape[1] != sim.num_rays + 1:
+        raise ValueError(f"{what} has {table.keys.shape[1] - 1} landmark scans, the session "
+                         f"{sim.num_rays}")
+    if table.values.shape[1] != sim.num_actions or table.init.shape[1] != sim.num_actions:
+        raise ValueError(f"{what} has {table.values.shape[1]} actions, the session "
+                         f"{sim.num_actions}")
+    if policy.variant not in ("eq1", "split"):
+        raise ValueError(f"{what}: unknown RLPR variant {policy.variant!r}")
+    codes = 1 << num_bits(policy.variant)  # type: ignore[arg-type]
+    if table.init.shape[0] != codes or table.coarse.shape[0] != codes:
+        raise ValueError(f"{what}: variant {policy.variant!r} has {codes} psi_r codes, its "
+                         f"table {table.init.shape[0]}")
 
 
 def _has_learned(table: QTable) -> bool:

@@ -2,8 +2,9 @@
 
 viser calls :meth:`SessionHub.on_connect` / :meth:`SessionHub.on_disconnect` for every tab.
 Per-tab mode gives each client a :class:`Session` drawing on ``client.scene`` and freed when
-the tab closes. Shared mode has one session drawing on ``server.scene`` (seen by all); the
-first tab, or a tab that enters the presenter token, gets the controls; the others watch.
+the tab closes; at most ``settings.max_sessions`` at once (a tab beyond that gets a notice).
+Shared mode has one session drawing on ``server.scene`` (seen by all); the first tab, or a
+tab that enters the presenter token, gets the controls; the others watch.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Protocol
 
 import viser
 
+from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
 from app.web.controls import ControlPanel
@@ -57,12 +59,15 @@ class SessionHub:
         self, server: viser.ViserServer, world: WorldView, settings: WebSettings,
         *, jobs: JobPool | None = None,
         on_session_closed: Callable[[str], object] | None = None,
+        storage: Storage | None = None,
     ) -> None:
         """``on_session_closed(session_id)`` runs after a tab's session is freed (the app
         cancels that session's background jobs there). ``jobs`` runs background training;
         without it, the pool whose ``cancel_owner`` is ``on_session_closed``, else a pool
-        of the hub's own."""
+        of the hub's own. ``storage`` is the app's data folder (the REST API's, so both
+        share one lock); without it, one on ``settings.data_dir``."""
         self._server = server
+        self.storage = storage or Storage(settings.data_dir or default_data_dir())
         self._on_session_closed = on_session_closed
         owner = getattr(on_session_closed, "__self__", None)
         self._own_jobs = jobs is None and not isinstance(owner, JobPool)
@@ -77,6 +82,7 @@ class SessionHub:
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._presenter: int | None = None
         self._clients: list[int] = []  # connection order, shared mode
+        self._tabs: set[int] = set()  # clients with a session of their own, per-tab mode
         if settings.shared:
             self._start_shared()
 
@@ -124,7 +130,7 @@ class SessionHub:
         view = SessionView(scene, gui, self._world, session.config, atomic,  # type: ignore[arg-type]
                            variant=session.state.variant, near_depth=NEAR_DEPTH,
                            on_world=on_world)
-        controller = SessionController(session, self.jobs, self._settings.data_dir, view.info)
+        controller = SessionController(session, self.jobs, self.storage, view.info)
         session.set_publisher(view.publish)
         with self._lock:
             self._sessions[session.id] = session
@@ -153,6 +159,7 @@ class SessionHub:
             return
         session_id = f"tab-{client.client_id}"
         with self._lock:
+            self._tabs.discard(client.client_id)
             session = self._sessions.pop(session_id, None)
             self._views.pop(session_id, None)
             self._panels.pop(client.client_id, None)
@@ -163,6 +170,18 @@ class SessionHub:
 
     # --- per-tab mode ------------------------------------------------------------------
     def _connect_tab(self, client: viser.ClientHandle) -> None:
+        limit = self._settings.max_sessions
+        with self._lock:
+            full = len(self._tabs) >= limit
+            if not full:
+                self._tabs.add(client.client_id)
+        if full:
+            log.warning("client %s: %d sessions already, none started", client.client_id, limit)
+            client.gui.add_markdown(
+                f"**This server is full.** It runs at most {limit} sessions at once and all "
+                "are in use, so this tab has none. Close another tab, or reload this one "
+                "later.", order=-1)
+            return
         session = self._new_session(f"tab-{client.client_id}")
         view, controller = self._attach(session, client.scene, client.gui, client.atomic,
                                         lambda w: fit_camera(client.camera, w.arrays.bounds))

@@ -14,14 +14,16 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 import viser
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
 from fastapi.middleware.gzip import GZipMiddleware
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 from app.api import ApiState, BodyLimit, add_error_handlers, routers
+from app.api.guard import HostGuard, served_hosts
 from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
 from app.web import api
+from app.web.access import ViewerAccess
 from app.web.context import WebContext
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
@@ -34,17 +36,22 @@ log = logging.getLogger(__name__)
 STATIC_DIR = REPO_ROOT / "static"
 
 
-def start_context(settings: WebSettings, world: WorldView) -> WebContext:
-    """Start viser on a free loopback port and wire the session hub to it."""
+def start_context(settings: WebSettings, world: WorldView,
+                  storage: Storage | None = None) -> WebContext:
+    """Start viser on a free loopback port and wire the session hub to it; ``storage`` is
+    the app's data folder (the REST API's), by default one on ``settings.data_dir``."""
+    storage = storage or Storage(settings.data_dir or default_data_dir())
     # viser always prints a banner with its internal port; people must use the public one.
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
     configure_viewer(server, world.arrays.bounds)
     jobs = JobPool(settings.max_jobs)
-    hub = SessionHub(server, world, settings, jobs=jobs, on_session_closed=jobs.cancel_owner)
+    hub = SessionHub(server, world, settings, jobs=jobs, on_session_closed=jobs.cancel_owner,
+                     storage=storage)
     server.on_client_connect(hub.on_connect)
     server.on_client_disconnect(hub.on_disconnect)
-    return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs)
+    return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs,
+                      storage=storage)
 
 
 def stop_context(context: WebContext) -> None:
@@ -60,7 +67,7 @@ def create_app(settings: WebSettings) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        context = start_context(settings, world)
+        context = start_context(settings, world, storage)
         app.state.context = context
         try:
             yield
@@ -75,19 +82,23 @@ def create_app(settings: WebSettings) -> FastAPI:
         lifespan=lifespan,
         separate_input_output_schemas=False,  # one "World" schema for bodies and answers
     )
-    app.state.api = ApiState(storage=storage, host=settings.host, token=settings.api_token)
+    app.state.api = state = ApiState(storage=storage, host=settings.host,
+                                     token=settings.api_token)
+    access = ViewerAccess(state)
     app.add_middleware(GZipMiddleware, minimum_size=2048)
     app.add_middleware(BodyLimit, max_bytes=MAX_POLICY_UPLOAD + 1024 * 1024)
+    # outermost: a Host this server does not serve gets nothing (DNS rebinding)
+    app.add_middleware(HostGuard, hosts=served_hosts(settings.host, settings.allowed_hosts))
     add_error_handlers(app)
     app.include_router(api.router)
     for router in routers:
         app.include_router(router)
-    app.include_router(viewer_router(lambda: _internal_port(app)))
+    app.include_router(viewer_router(lambda: _internal_port(app), access))
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/", include_in_schema=False)
-    def landing_page() -> FileResponse:
-        return FileResponse(Path(STATIC_DIR) / "index.html")
+    def landing_page(request: Request) -> Response:
+        return access.page(request) or FileResponse(Path(STATIC_DIR) / "index.html")
 
     return app
 

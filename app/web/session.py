@@ -355,7 +355,7 @@ class Session:
         return SessionState(
             id=self.id,
             world=learner.world.name,
-            world_source=learner.world.source,
+            world_source=learner.world.source_name,
             pose=learner.pose,
             steps=int(agent.sim.steps),
             episode=agent.episode,

@@ -41,6 +41,14 @@ class WebSettings(BaseModel):
         default_factory=_default_jobs, ge=1, le=256,
         description="Background jobs run at once (default: one per core).",
     )
+    max_sessions: int = Field(
+        64, ge=1, le=10_000, description="Most tabs with a session of their own at once "
+        "(each runs a thread); a tab beyond it gets a notice instead.",
+    )
+    allowed_hosts: tuple[str, ...] = Field(
+        (), description="Host names the server answers besides localhost, 127.0.0.1, [::1] "
+        "and --host (a server on 0.0.0.0 or :: answers any); others get a 400 (DNS rebinding).",
+    )
     frame_rate: float = Field(
         30.0, gt=0, le=60, description="Most visual frames a session sends per second."
     )

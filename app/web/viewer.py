@@ -3,7 +3,9 @@
 viser is its own websocket server; it listens on an internal loopback port. This module
 serves viser's self-contained client build (``viser/client/build/index.html``) at
 ``/viewer/`` and forwards the websocket at ``/viewer`` to that internal port, bytes both
-ways, with the ``viser-v<version>`` subprotocol the client offers.
+ways, with the ``viser-v<version>`` subprotocol the client offers. With a
+:class:`~app.web.access.ViewerAccess`, the page and the websocket are only for those it lets
+in (a refused websocket is closed with 1008 before it is accepted: HTTP 403).
 """
 
 from __future__ import annotations
@@ -16,11 +18,13 @@ from pathlib import Path
 
 import viser
 import websockets
-from fastapi import APIRouter, WebSocket
-from fastapi.responses import HTMLResponse, RedirectResponse
+from fastapi import APIRouter, Request, WebSocket
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 from websockets.asyncio.client import ClientConnection
 from websockets.typing import Subprotocol
+
+from app.web.access import ViewerAccess
 
 VISER_BUILD_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
 _MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # what viser's own server accepts
@@ -31,8 +35,10 @@ def _viewer_index() -> bytes:
     return (VISER_BUILD_DIR / "index.html").read_bytes()
 
 
-def viewer_router(internal_port: Callable[[], int]) -> APIRouter:
-    """Routes for the viewer page and its websocket; ``internal_port()`` gives viser's port."""
+def viewer_router(internal_port: Callable[[], int],
+                  access: ViewerAccess | None = None) -> APIRouter:
+    """Routes for the viewer page and its websocket; ``internal_port()`` gives viser's port;
+    ``access`` decides who may open them (None: anyone)."""
     router = APIRouter(include_in_schema=False)
 
     @router.get("/viewer")
@@ -40,10 +46,17 @@ def viewer_router(internal_port: Callable[[], int]) -> APIRouter:
         return RedirectResponse("/viewer/")
 
     @router.get("/viewer/")
-    async def viewer_page() -> HTMLResponse:
+    async def viewer_page(request: Request) -> Response:
+        instead = None if access is None else access.page(request)
+        if instead is not None:
+            return instead
         return HTMLResponse(_viewer_index(), headers={"Cache-Control": "no-cache"})
 
     async def proxy(websocket: WebSocket) -> None:
+        reason = None if access is None else access.refuse_socket(websocket)
+        if reason is not None:
+            await websocket.close(code=1008, reason=reason)
+            return
         await forward_websocket(websocket, f"ws://127.0.0.1:{internal_port()}")
 
     router.add_api_websocket_route("/viewer", proxy)

@@ -57,6 +57,11 @@ class WorldView:
         return self.world.name
 
     @property
+    def source_name(self) -> str:
+        """The file's name without its folder (what the API shows), or "placeholder"."""
+        return self.source if self.source == PLACEHOLDER else Path(self.source).name
+
+    @property
     def start_regions(self) -> tuple[np.ndarray, ...]:
         offsets = self.arrays.start_offsets
         vertices = self.arrays.start_vertices
