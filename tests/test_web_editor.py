@@ -24,7 +24,7 @@ import viser
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.storage import Storage
-from app.web.editor import ClientEditor, EditorRegistry, attach_editor, ground_point
+from app.web.editor import ClientEditor, EditorRegistry, ground_point
 from app.web.live import LiveApp
 from rlpr.training import TrainConfig, new_state, run_training
 from sim.validate import reachability
@@ -45,11 +45,10 @@ def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = ""
 
 @pytest.fixture
 def editors(live_app: LiveApp) -> Iterator[tuple[EditorRegistry, list[str]]]:
-    """The editor attached to the live app's viser server (until app/web/main.py does it)."""
-    saved: list[str] = []
-    registry = attach_editor(live_app.context.viser_server, live_app.app.state.api.storage,
-                             on_saved=saved.append)
-    yield registry, saved
+    """The editors the app gives every tab."""
+    registry = live_app.context.editors
+    assert registry is not None
+    yield registry, []
     for editor in registry.all():
         editor.close()
 
@@ -138,7 +137,7 @@ def test_build_save_and_train_a_room(
     live_app: LiveApp, editors: tuple[EditorRegistry, list[str]], browser: BrowserContext,
     screenshot: Callable[[Page, str], Path],
 ) -> None:
-    registry, saved = editors
+    registry, _ = editors
     page, viewer, editor = open_editor(browser, live_app, registry)
     problems = viewer.get_by_text("problems (red in the scene)", exact=False)
     expect(problems).to_be_visible()  # an empty world: no walls, goal, start region
@@ -190,7 +189,8 @@ def test_build_save_and_train_a_room(
 
     viewer.get_by_role("button", name="Save world").click()
     expect(viewer.get_by_text("Saved 'test-room' (new)", exact=False)).to_be_visible()
-    assert saved == ["test-room"]
+    # the saved world is offered at once in the tab's world and transfer-target dropdowns
+    wait_for(lambda: "test-room" in live_app.context.hub.world_options(), what="the dropdowns")
     storage = live_app.app.state.api.storage
     world = storage.read_world("test-room")
     listed = httpx.get(f"{live_app.url}api/worlds", timeout=10).json()

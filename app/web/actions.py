@@ -134,6 +134,12 @@ class ActionPanel:
         self.run_transfer.on_click(lambda _: self._on_transfer())
         return folder
 
+    def offer_worlds(self, names: list[str]) -> None:
+        """Add newly saved worlds to the transfer targets (keeps the selection)."""
+        missing = [n for n in names if n not in self.target.options]
+        if missing:
+            self.target.options = tuple(sorted((*self.target.options, *missing)))
+
     def _on_transfer(self) -> None:
         method = TRANSFER_METHODS[self.method.value]
         try:

@@ -10,6 +10,7 @@ import viser
 from fastapi import Depends, Request
 
 from app.storage import Storage
+from app.web.editor import EditorRegistry
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
 from app.web.settings import WebSettings
@@ -24,6 +25,7 @@ class WebContext:
     hub: SessionHub
     jobs: JobPool
     storage: Storage | None = None  # the one the REST API uses (app.state.api.storage)
+    editors: EditorRegistry | None = None  # the world editor of every tab
 
 
 def get_context(request: Request) -> WebContext:

@@ -23,7 +23,7 @@ from app.web.commands import AdoptPolicy, Play, SetWorld
 from app.web.jobs import Job, JobContext, JobPool
 from app.web.learner import Learner, LearnerSnapshot
 from app.web.session import Session
-from app.web.worlds import WorldView, list_world_names, load_world_view
+from app.web.worlds import WorldView, all_world_names, load_world_view
 from rlpr.evaluation import LoadedPolicy, load_any_policy
 from rlpr.policy import Policy, policy_bytes
 from rlpr.qtable import QTable, new_table
@@ -138,11 +138,7 @@ class SessionController:
     # --- worlds ------------------------------------------------------------------------
     def world_names(self) -> list[str]:
         """The shipped worlds and the user's (``DATA_DIR/worlds``)."""
-        try:
-            names = [entry.name for entry in self.storage.list_worlds()]
-        except OSError:
-            names = []
-        return sorted(set(names) | set(list_world_names()))
+        return all_world_names(self.storage)
 
     def open_world(self, name: str) -> WorldView:
         """A shipped or user world by name (ValueError naming the problem)."""

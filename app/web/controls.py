@@ -221,6 +221,12 @@ class ControlPanel:
         self._follow("world", state.world, self._show_world)
         self._follow("grlpr", state.learn.grlpr, self._show_grlpr)
 
+    def offer_worlds(self, names: list[str]) -> None:
+        """Add newly saved worlds to the dropdown (keeps the selection)."""
+        missing = [n for n in names if n not in self.world.options]
+        if missing:
+            self.world.options = tuple(sorted((*self.world.options, *missing)))
+
     def _show_world(self, name: str) -> None:
         if name not in self.world.options:
             self.world.options = (*self.world.options, name)

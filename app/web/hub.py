@@ -111,6 +111,21 @@ class SessionHub:
     def presenter(self) -> int | None:
         return self._presenter
 
+    def refresh_worlds(self, names: list[str]) -> None:
+        """A world was saved: offer ``names`` in every world dropdown of every panel."""
+        with self._lock:
+            panels = list(self._panels.values())
+        for panel in panels:
+            panel.controls.offer_worlds(names)
+            panel.actions.offer_worlds(names)
+
+    def world_options(self) -> set[str]:
+        """The worlds every panel offers in both its world and its transfer-target dropdown."""
+        with self._lock:
+            panels = list(self._panels.values())
+        offered = [set(p.controls.world.options) & set(p.actions.target.options) for p in panels]
+        return set.intersection(*offered) if offered else set()
+
     def close(self) -> None:
         with self._lock:
             sessions, self._sessions = list(self._sessions.values()), {}

@@ -20,17 +20,19 @@ from fastapi.responses import FileResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 from app.api import ApiState, BodyLimit, add_error_handlers, routers
+from app.api.deps import is_loopback
 from app.api.guard import HostGuard, served_hosts
 from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
 from app.web import api
 from app.web.access import ViewerAccess
 from app.web.context import WebContext
+from app.web.editor import attach_editor
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
 from app.web.scene import configure_viewer
 from app.web.settings import WebSettings
 from app.web.viewer import viewer_router
-from app.web.worlds import REPO_ROOT, WorldView, load_world_view
+from app.web.worlds import REPO_ROOT, WorldView, all_world_names, load_world_view
 
 log = logging.getLogger(__name__)
 STATIC_DIR = REPO_ROOT / "static"
@@ -50,8 +52,14 @@ def start_context(settings: WebSettings, world: WorldView,
                      storage=storage)
     server.on_client_connect(hub.on_connect)
     server.on_client_disconnect(hub.on_disconnect)
+    # the world editor follows the API's write rules: the token where writes need one, and
+    # no saving at all on a network address without a token
+    editors = attach_editor(server, storage,
+                  on_saved=lambda _name: hub.refresh_worlds(all_world_names(storage)),
+                  write_token=settings.api_token,
+                  read_only=settings.api_token is None and not is_loopback(settings.host))
     return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs,
-                      storage=storage)
+                      storage=storage, editors=editors)
 
 
 def stop_context(context: WebContext) -> None:

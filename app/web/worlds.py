@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from app.storage import Storage
 from sim.arrays import WorldArrays, world_arrays
 from sim.loading import WorldError, list_worlds, load_world, parse_world, resolve_world_path
 from sim.world import World
@@ -71,6 +72,15 @@ class WorldView:
 def list_world_names() -> list[str]:
     """Names of the shipped worlds, plus ``office`` while only its placeholder exists."""
     return sorted({*list_worlds(), "office"})
+
+
+def all_world_names(storage: Storage) -> list[str]:
+    """The shipped worlds and the user's (``DATA_DIR/worlds``), for the world dropdowns."""
+    try:
+        user = [entry.name for entry in storage.list_worlds()]
+    except OSError:
+        user = []
+    return sorted(set(user) | set(list_world_names()))
 
 
 def load_world_view(name_or_path: str) -> WorldView:
