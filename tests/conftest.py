@@ -1,4 +1,5 @@
-"""Browser-test fixtures: the web app on a free port in a thread, and a real Chromium.
+"""Shared fixtures: a private data folder for every test, the web app on a free port in a
+thread, and a real Chromium.
 
 Browser tests are marked ``@pytest.mark.browser`` and are never skipped: a missing
 Chromium is an error. Screenshots go to ``tests/artifacts/`` (git-ignored).
@@ -17,6 +18,13 @@ from app.web.live import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
 
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 VIEWPORT = {"width": 1024, "height": 700}
+
+
+@pytest.fixture(autouse=True)
+def _private_user_data(tmp_path_factory: pytest.TempPathFactory,
+                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Nothing a test does reaches the user's own data folder (platformdirs reads this)."""
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path_factory.mktemp("xdg-data")))
 
 
 @pytest.fixture
