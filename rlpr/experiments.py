@@ -15,6 +15,9 @@ fig8's Eq. (5) / Eq. (2) source). ``docs/reproduce.md`` describes each experimen
   sources), wandering in ``floor`` at rho = 1, 10, 20 and with perfect lines; Eq. (2) from the
   same checkpoints and ad-hoc GRLPR from the checkpoints of fig7's run at the same episodes.
 - conf: Conf(pi') of the Eq. (5) transfer during tabular training, perfect lines vs rho = 10.
+- transfer-init: goal-directed tabular learning in ``floor`` from scratch vs with unseen
+  observations initialised at Q'(o', a), the Eq. (5) transfer of conf's perfect-lines run
+  (Section 5.2, end); the initialised run depends on that source run of the same seed.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import numpy as np
 from rlpr.runs import read_curves
 from rlpr.sweep import (
     METHODS,
+    TARGET_WORLD,
     EvalJobConfig,
     Job,
     RunConfig,
@@ -44,7 +48,7 @@ from rlpr.sweep import (
 from sim.atomic import atomic_write_bytes
 
 SMOOTH_BLOCKS = 10  # moving mean of the learning curves, per seed, in the figures
-EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf")
+EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf", "transfer-init")
 
 
 @dataclass(frozen=True)
@@ -57,19 +61,27 @@ class Scale:
     conf_every: int  # episodes between two Conf(pi') measurements
     eval_runs: int  # wander runs per evaluation
     eval_steps: int  # steps per wander run
+    transfer_episodes: int = 10_000  # transfer-init: goal-directed episodes in the target world
 
 
 FULL = Scale("full", episodes=40_000, checkpoints=5, conf_every=1_000, eval_runs=32,
-             eval_steps=1_000)
-QUICK = Scale("quick", episodes=2_000, checkpoints=5, conf_every=200, eval_runs=8, eval_steps=300)
+             eval_steps=1_000, transfer_episodes=10_000)
+QUICK = Scale("quick", episodes=2_000, checkpoints=5, conf_every=200, eval_runs=8, eval_steps=300,
+              transfer_episodes=600)
 
 
 @dataclass(frozen=True)
 class Series:
-    """One condition of an experiment: a label and its run config."""
+    """One condition of an experiment: a label and its run config.
+
+    ``init_from``: the label of another series of the plan whose run of the same seed
+    initialises this one (its ``RunConfig.init_from`` is that run's key, see
+    :func:`series_config`).
+    """
 
     label: str
     run: RunConfig
+    init_from: str | None = None
 
 
 @dataclass(frozen=True)
@@ -95,16 +107,19 @@ class Plan:
 
 
 def run_config(scale: Scale, *, variant: str = "eq1", grlpr: bool = True, rho: int | None = None,
-               prolongation: float = 0.0, sigma: float = 1.0) -> RunConfig:
+               prolongation: float = 0.0, sigma: float = 1.0, world: str = "office",
+               episodes: int | None = None) -> RunConfig:
     from rlpr.qlambda import LearnConfig
     from rlpr.training import TrainConfig
     from sim.config import SimConfig
 
-    train = TrainConfig(episodes=scale.episodes, variant=variant,
+    train = TrainConfig(episodes=scale.episodes if episodes is None else episodes,
+                        variant=variant,
                         sim=SimConfig(rho=rho, prolongation=prolongation, sigma=sigma),
                         learn=LearnConfig(grlpr=grlpr)).model_dump(mode="json")
     del train["seed"]
-    return RunConfig(train=train, checkpoints=scale.checkpoints, conf_every=scale.conf_every)
+    return RunConfig(world=world, train=train, checkpoints=scale.checkpoints,
+                     conf_every=scale.conf_every)
 
 
 def plans(scale: Scale) -> dict[str, Plan]:
@@ -119,6 +134,10 @@ def plans(scale: Scale) -> dict[str, Plan]:
                                           method == "adhoc" and rho is None))
                   for method in ("vote", "weighted", "adhoc")
                   for i in range(scale.checkpoints) for rho in (None, 1, 10, 20)]
+    # transfer-init: both conditions are the same run config in floor (with its goal); the
+    # initialised one names the source run's key per seed (Series.init_from)
+    in_target = run_config(scale, variant="split", grlpr=False, world=TARGET_WORLD,
+                           episodes=scale.transfer_episodes)
     return {
         "fig5": Plan("fig5", "Fig. 5 (top): learning with line detection noise rho", (
             Series("perfect lines", eq1["None"]), Series("rho = 1", eq1["1"]),
@@ -138,7 +157,30 @@ def plans(scale: Scale) -> dict[str, Plan]:
             tuple(fig8_evals), curves=False),
         "conf": Plan("conf", "Conf(pi') of the Eq. (5) transfer during training (tabular)", (
             Series("perfect lines", tabular["None"]), Series("rho = 10", tabular["10"]))),
+        "transfer-init": Plan(
+            "transfer-init", f"Goal-directed learning in {TARGET_WORLD}: from scratch vs "
+            "initialised from the Eq. (5) transfer Q' (tabular, split)", (
+                Series(TRANSFER_SOURCE, tabular["None"]), Series(SCRATCH, in_target),
+                Series(INITIALISED, in_target, init_from=TRANSFER_SOURCE)), curves=False),
     }
+
+
+TRANSFER_SOURCE = "source (office, tabular, perfect lines)"  # conf's perfect-lines run
+SCRATCH = "from scratch"
+INITIALISED = "initialised from Q'"
+
+
+def series_config(plan: Plan, series: Series, seed: int) -> RunConfig:
+    """The run config of ``series`` for ``seed``; with ``init_from`` it names the source key."""
+    if series.init_from is None:
+        return series.run
+    source = next(s for s in plan.series if s.label == series.init_from)
+    key = job_key("train", series_config(plan, source, seed).model_dump(), seed)
+    return series.run.model_copy(update={"init_from": key})
+
+
+def series_key(plan: Plan, series: Series, seed: int) -> str:
+    return job_key("train", series_config(plan, series, seed).model_dump(), seed)
 
 
 # --- jobs --------------------------------------------------------------------------------------
@@ -153,6 +195,8 @@ def train_cost(run: RunConfig) -> float:
         per_1000 *= 1.0 + 0.07 * rho if learn["grlpr"] else 0.5
     if sim["sigma"] < 1:
         per_1000 *= 1.0 + 0.6 * (1 - sim["sigma"])
+    if run.init_from is not None:  # transfer-init in floor: few collisions, long episodes
+        per_1000 *= 5.5
     return per_1000 * run.train["episodes"] / 1000 + 2.0
 
 
@@ -162,9 +206,10 @@ def eval_cost(config: EvalJobConfig) -> float:
 
 
 def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobConfig:
-    run = next(s.run for s in plan.series if s.label == item.series)
+    series = next(s for s in plan.series if s.label == item.series)
+    run = series.run
     marks = checkpoint_episodes(run.train["episodes"], run.train["test_every"], run.checkpoints)
-    return EvalJobConfig(source=job_key("train", run.model_dump(), seed),
+    return EvalJobConfig(source=series_key(plan, series, seed),
                          checkpoint=marks[item.checkpoint_index], method=item.method,
                          rho=item.rho, runs=scale.eval_runs, steps=scale.eval_steps,
                          trajectories=item.trajectories_seed0 and seed == 0)
@@ -176,8 +221,10 @@ def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
     for plan in selected:
         for seed in seeds:
             for series in plan.series:
-                job = Job("train", train_job, series.run.model_dump(), seed,
-                          train_cost(series.run), label=f"{plan.name} {series.label} seed {seed}")
+                run = series_config(plan, series, seed)
+                job = Job("train", train_job, run.model_dump(), seed, train_cost(run),
+                          depends=() if run.init_from is None else (run.init_from,),
+                          label=f"{plan.name} {series.label} seed {seed}")
                 jobs.setdefault(job.key, job)
             for item in plan.evals:
                 config = eval_config(plan, item, scale, seed)
@@ -239,7 +286,7 @@ def is_complete(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> bool:
     """Every job of ``plan`` for ``seeds`` has its ``done.json``."""
     for seed in seeds:
         for series in plan.series:
-            if read_done(out, "train", job_key("train", series.run.model_dump(), seed)) is None:
+            if read_done(out, "train", series_key(plan, series, seed)) is None:
                 return False
         for item in plan.evals:
             config = eval_config(plan, item, scale, seed).model_dump()
@@ -249,10 +296,10 @@ def is_complete(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> bool:
 
 
 def series_runs(plan: Plan, label: str, seeds: list[int], out: Path) -> list[RunData]:
-    run = next(s.run for s in plan.series if s.label == label)
+    series = next(s for s in plan.series if s.label == label)
     found = []
     for seed in seeds:
-        key = job_key("train", run.model_dump(), seed)
+        key = series_key(plan, series, seed)
         done = read_done(out, "train", key)
         if done is None:
             continue

@@ -8,6 +8,7 @@ smoothed per seed by a moving mean over 10 test blocks (1,000 episodes at full s
 
 from __future__ import annotations
 
+import csv
 import io
 import itertools
 from dataclasses import dataclass
@@ -17,8 +18,11 @@ from typing import Any
 import numpy as np
 
 from rlpr.experiments import (
+    INITIALISED,
+    SCRATCH,
     SMOOTH_BLOCKS,
     Plan,
+    RunData,
     Scale,
     Stat,
     copy_trajectories,
@@ -90,6 +94,32 @@ def plot_learning(plan: Plan, seeds: list[int], out: Path, folder: Path) -> list
     axes[0].legend(fontsize=8, loc="lower right")
     figure.suptitle(f"{plan.title}\nmean over {len(seeds)} seed(s), band: min-max over seeds, "
                     f"moving mean of {SMOOTH_BLOCKS} test blocks", fontsize=10)
+    figure.tight_layout()
+    return save_both(figure, folder / f"{plan.name}-curves")
+
+
+def plot_transfer_init(plan: Plan, seeds: list[int], out: Path, folder: Path) -> list[Path]:
+    """The two conditions in the target world overlaid: test success and collisions."""
+    plt = _pyplot()
+    figure, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharex=True)
+    for i, label in enumerate((SCRATCH, INITIALISED)):
+        runs = series_runs(plan, label, seeds, out)
+        if not runs:
+            continue
+        for ax, rows in ((axes[0], [smooth(r.success) for r in runs]),
+                         (axes[1], [smooth(r.collision) for r in runs])):
+            _band(ax, runs[0].episodes, rows, label, f"C{i}")
+    for ax, name in zip(axes, ("test success", "test collisions"), strict=True):
+        ax.axvline(EARLY_EPISODES, color="0.5", ls=":", lw=1)
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("training episodes in floor")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[0].axhline(SUCCESS_LEVEL, color="0.5", ls="--", lw=0.8)
+    axes[0].legend(fontsize=8, loc="lower right")
+    figure.suptitle(f"{plan.title}\nmean over {len(seeds)} seed(s), band: min-max over seeds, "
+                    f"moving mean of {SMOOTH_BLOCKS} test blocks; dotted: "
+                    f"{EARLY_EPISODES:,} episodes", fontsize=10)
     figure.tight_layout()
     return save_both(figure, folder / f"{plan.name}-curves")
 
@@ -379,8 +409,120 @@ def _correlation(pairs: list[tuple[float, float]]) -> float | None:
     return float(np.corrcoef(data[:, 0], data[:, 1])[0, 1])
 
 
+EARLY_EPISODES = 2_000  # [choice] "early on": the first 2,000 episodes in the target world
+SUCCESS_LEVEL = 0.8  # [choice] episodes to 80 % success (10-block moving mean)
+JUMP_BLOCKS = 5  # [choice] jump-start over the first 5 test blocks too
+
+
+@dataclass(frozen=True)
+class LearningNumbers:
+    """The early-learning numbers of one run in the target world."""
+
+    first_block: float  # test success of the first test block
+    first_blocks: float  # mean test success of the first JUMP_BLOCKS test blocks
+    early_success: float  # mean test success over the first EARLY_EPISODES episodes
+    early_collision: float
+    to_level: int | None  # episodes at the first block whose moving mean reaches 80 %; None
+
+
+def learning_numbers(run: RunData) -> LearningNumbers:
+    early = run.episodes <= EARLY_EPISODES
+    reached = np.flatnonzero(smooth(run.success) >= SUCCESS_LEVEL)
+    return LearningNumbers(float(run.success[0]), float(run.success[:JUMP_BLOCKS].mean()),
+                           float(run.success[early].mean()), float(run.collision[early].mean()),
+                           int(run.episodes[reached[0]]) if reached.size else None)
+
+
+def transfer_init_numbers(plan: Plan, seeds: list[int], out: Path
+                          ) -> dict[str, dict[int, LearningNumbers]]:
+    """Per condition (from scratch, initialised) and seed, for the runs that finished."""
+    return {label: {r.seed: learning_numbers(r) for r in series_runs(plan, label, seeds, out)
+                    if r.success.size}
+            for label in (SCRATCH, INITIALISED)}
+
+
+def _episodes_to_level(numbers: dict[int, LearningNumbers]) -> str:
+    reached = [n.to_level for n in numbers.values() if n.to_level is not None]
+    if not numbers:
+        return "n/a"
+    if not reached:
+        return "not reached"
+    text = Stat.of([float(e) for e in reached]).num(0)
+    missed = len(numbers) - len(reached)
+    return text + (f", not reached in {missed} of {len(numbers)} seeds" if missed else "")
+
+
+def _paired(numbers: dict[str, dict[int, LearningNumbers]], field: str) -> Stat:
+    """init minus scratch of ``field``, per seed that has both."""
+    scratch, init = numbers[SCRATCH], numbers[INITIALISED]
+    return Stat.of([getattr(init[s], field) - getattr(scratch[s], field)
+                    for s in sorted(set(scratch) & set(init))])
+
+
+def _mean_of(numbers: dict[int, LearningNumbers], field: str) -> Stat:
+    return Stat.of([float(getattr(n, field)) for n in numbers.values()])
+
+
+def _transfer_init(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
+    numbers = transfer_init_numbers(plan, seeds, out)
+    scratch, init = numbers[SCRATCH], numbers[INITIALISED]
+    early = min(EARLY_EPISODES, scale.transfer_episodes)
+    rows = []
+    for field, what in (("first_block", "the first test block (after 100 episodes)"),
+                        ("first_blocks", f"the first {JUMP_BLOCKS} test blocks")):
+        diff = _paired(numbers, field)
+        rows.append(Claim("transfer-init", f"jump-start in floor: test success of {what}, "
+                          "initialised minus from scratch", "(not stated)",
+                          f"{diff.num()} (initialised {_mean_of(init, field).pct()}, from "
+                          f"scratch {_mean_of(scratch, field).pct()})", "-", "info"))
+    rows.append(Claim("transfer-init", f"episodes to {SUCCESS_LEVEL:.0%} test success in floor "
+                      f"({SMOOTH_BLOCKS}-block moving mean)", "(not stated)",
+                      f"initialised {_episodes_to_level(init)}; from scratch "
+                      f"{_episodes_to_level(scratch)}", "-", "info"))
+    gain, init_early, scratch_early = (_paired(numbers, "early_success"),
+                                       _mean_of(init, "early_success"),
+                                       _mean_of(scratch, "early_success"))
+    rows.append(Claim("transfer-init", f"transfer-initialised learning beats learning from "
+                      f"scratch early on (mean test success over the first {early:,} episodes "
+                      "in floor)", "Q' gives \"a good general navigation behaviour from "
+                      "scratch\" as a basis for new goal-directed tasks",
+                      f"initialised {init_early.pct()}, from scratch {scratch_early.pct()} "
+                      f"(difference {gain.num()})", "initialised > from scratch",
+                      _status(init_early.mean > scratch_early.mean, init_early, scratch_early)))
+    rows.append(Claim("transfer-init", f"test collisions over the first {early:,} episodes in "
+                      "floor", "(not stated)",
+                      f"initialised {_mean_of(init, 'early_collision').pct()}, from scratch "
+                      f"{_mean_of(scratch, 'early_collision').pct()}", "-", "info"))
+    return rows
+
+
+def write_transfer_init_csv(plan: Plan, seeds: list[int], out: Path, folder: Path) -> Path:
+    """One row per (condition, seed): the early-learning numbers and the run's key."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["condition", "seed", "key", "first_block_success",
+                     f"first_{JUMP_BLOCKS}_blocks_success",
+                     f"mean_success_first_{EARLY_EPISODES}_episodes",
+                     f"mean_collision_first_{EARLY_EPISODES}_episodes",
+                     f"episodes_to_{round(SUCCESS_LEVEL * 100)}pct", "final_success_rate",
+                     "final_collision_rate", "init_from", "init_conf"])
+    for label in (SCRATCH, INITIALISED):
+        for r in series_runs(plan, label, seeds, out):
+            if not r.success.size:
+                continue
+            n = learning_numbers(r)
+            writer.writerow([label, r.seed, r.key, n.first_block, n.first_blocks,
+                             n.early_success, n.early_collision,
+                             "not reached" if n.to_level is None else n.to_level,
+                             r.summary["final_success_rate"], r.summary["final_collision_rate"],
+                             r.summary.get("init_from", ""), r.summary.get("init_conf", "")])
+    path = folder / f"{plan.name}.csv"
+    atomic_write_bytes(path, text.getvalue().encode())
+    return path
+
+
 CLAIMS = {"fig5": _fig5, "fig5-prolong": _fig5_prolong, "fig6": _fig6, "fig7": _fig7,
-          "fig8": _fig8, "conf": _conf}
+          "fig8": _fig8, "conf": _conf, "transfer-init": _transfer_init}
 
 
 # --- REPORT.md -----------------------------------------------------------------------------------
@@ -394,6 +536,9 @@ def experiment_outputs(plan: Plan, scale: Scale, seeds: list[int], out: Path) ->
         files += plot_learning(plan, seeds, out, folder)
     if plan.name == "conf":
         files += plot_conf(plan, seeds, out, folder, PAPER_CONF)
+    if plan.name == "transfer-init":
+        files.append(write_transfer_init_csv(plan, seeds, out, folder))
+        files += plot_transfer_init(plan, seeds, out, folder)
     if plan.evals:
         results = eval_results(plan, scale, seeds, out)
         files.append(write_evals_csv(plan, results, folder))
@@ -434,7 +579,8 @@ def _markdown(scale: Scale, seeds: list[int], command: str, rows: list[Claim],
         f"Generated by `{command}`: **{scale.name}** scale, {len(seeds)} seed(s) "
         f"({', '.join(map(str, seeds))}), {scale.episodes:,} training episodes per run, "
         f"{scale.checkpoints} checkpoints, wander evaluations of {scale.eval_runs} runs x "
-        f"{scale.eval_steps} steps in `floor`.", "",
+        f"{scale.eval_steps} steps in `floor`; transfer-init: {scale.transfer_episodes:,} "
+        "goal-directed episodes in `floor`.", "",
         "Numbers are means over seeds, the min-max range over seeds in brackets. \"Final\" "
         "success and collision rates are the means of the last 10 test blocks (32 greedy test "
         "runs each). Figures: mean over seeds, band = min-max over seeds.", "",

@@ -13,6 +13,9 @@ Two kinds of jobs (``rlpr/experiments.py`` builds them):
   ``curves.csv``, ``conf.csv`` (Conf(pi') of the Eq. (5) and Eq. (2) transfers of the table
   during training), ``checkpoints/policy-<episodes>.npz``, ``policy.npz``, ``summary.json``.
   An interrupted run continues from its latest checkpoint (same numbers, ``rlpr.runs``).
+  With ``init_from`` (the key of another training job, which it depends on) unseen
+  observations start at the Eq. (5) transfer Q'(o', a) of that run's final policy
+  (``transferred.npz``; Section 5.2, end).
 - ``eval``: one evaluation (``rlpr.evaluation``) of a checkpoint of a finished run, as it is
   (ad-hoc transfer) or transferred by Eq. (5) / Eq. (2), in ``out/evals/<key>/``:
   ``result.json`` and, if asked, ``trajectories.{json,png,svg}``. It depends on its run.
@@ -38,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from sim.atomic import atomic_write_bytes
 
@@ -246,6 +249,17 @@ class RunConfig(BaseModel):
     train: dict[str, Any] = Field(description="TrainConfig fields except the seed.")
     checkpoints: int = Field(5, ge=1, le=100, description="Evenly spaced checkpoints.")
     conf_every: int = Field(1_000, ge=1, description="Episodes between Conf(pi') rows.")
+    init_from: str | None = Field(
+        None, description="Key of a finished training job whose final policy, transferred by "
+        "Eq. (5), initialises unseen observations (Section 5.2, end); None: learn from scratch.")
+
+    @model_serializer(mode="wrap")
+    def _without_unset_init(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """``init_from`` is in the dump (and the key) only when set: older keys stay the same."""
+        data: dict[str, Any] = handler(self)
+        if data.get("init_from") is None:
+            data.pop("init_from", None)
+        return data
 
 
 class EvalJobConfig(BaseModel):
@@ -317,6 +331,9 @@ def _train(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
         runs.restore_state(state, latest, folder / "curves.csv")
         conf_rows = [r for r in read_conf(folder / "conf.csv")
                      if r["episode"] <= state.episodes_done]
+    init: dict[str, Any] = {}
+    if spec.init_from is not None:
+        init = initialise_from_run(state, out, spec.init_from, folder, resumed=latest is not None)
     write_json(folder / "config.json", {"key": key, "seed": seed, "run": config,
                                         "world": spec.world})
     marks = set(checkpoint_episodes(state.config.episodes, state.config.test_every,
@@ -335,9 +352,42 @@ def _train(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
     write_conf(folder / "conf.csv", conf_rows)
     result = {"key": key, "kind": "train", "seed": seed, **summary(state),
               "conf_vote": conf_rows[-1]["conf_vote"] if conf_rows else 0.0,
-              "checkpoints": sorted(marks)}
+              "checkpoints": sorted(marks), **init}
     write_json(folder / "summary.json", result)
     return finish_job(folder, result)
+
+
+def initialise_from_run(state: Any, out: str, source: str, folder: Path,
+                        resumed: bool) -> dict[str, Any]:
+    """Start unseen observations of ``state`` at Q'(o', a), the Eq. (5) transfer of the final
+    policy of the training job ``source`` (Section 5.2, end); writes ``transferred.npz``.
+
+    Tabular: a new row starts at Q'(o', a) (``table.init``; not in checkpoints, so set again
+    on resume). GRLPR: the coarse tiling starts at Q' once (on resume it holds learned values).
+    """
+    from rlpr.policy import Policy, load_policy
+    from rlpr.transfer import policy_confidence, save_transferred, vote_transfer
+
+    path = job_dir(out, "train", source) / "policy.npz"
+    loaded = load_policy(path)
+    learned = Policy(loaded.table, loaded.meta)
+    _, codes, _ = learned.rows()
+    q_prime = vote_transfer(codes, learned.effective_q(), loaded.table.coarse.shape[0])
+    if q_prime.q.shape != state.table.init.shape:
+        raise ValueError(f"{path}: a policy for {q_prime.q.shape[0]} psi_r codes and "
+                         f"{q_prime.q.shape[1]} actions; this run needs "
+                         f"{state.table.init.shape[0]} and {state.table.init.shape[1]}")
+    if state.config.learn.grlpr:
+        if not resumed:
+            state.table.coarse[:] = q_prime.q  # Q = fine (0) + coarse = Q'(o', a)
+    else:
+        state.table.init[:] = q_prime.q
+    conf = policy_confidence(q_prime.q)
+    save_transferred(folder / "transferred.npz", q_prime,
+                     {"method": "vote", "source": source, "variant": loaded.variant,
+                      "num_actions": q_prime.num_actions, "conf": conf})
+    return {"init_from": source, "init_conf": conf,
+            "init_codes_with_data": int(q_prime.has_data.any(axis=1).sum())}
 
 
 CONF_FIELDS = ("episode", "conf_vote", "conf_weighted", "codes_with_data", "observations")

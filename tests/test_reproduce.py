@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -38,11 +39,12 @@ def test_runs_are_shared_between_experiments() -> None:
     every = jobs_for(list(plans(FULL).values()), FULL, [0, 1])
     trains = [j for j in every if j.kind == "train"]
     # 4 (fig5) + 1 (prolongation) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular) + 1 (conf rho 10)
-    assert len(trains) == 14 * 2 == len({j.key for j in trains})
+    # + 2 (transfer-init in floor: from scratch and initialised; its source is conf's run)
+    assert len(trains) == 16 * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
     # fig7's ad-hoc evaluation of its perfect-lines run is fig8's at the last checkpoint
     assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1) * 2
-    assert all(d in {j.key for j in trains} for j in evals for d in j.depends)
+    assert all(d in {j.key for j in trains} for j in every for d in j.depends)
 
 
 def test_keys_are_stable_and_follow_the_config() -> None:
@@ -82,21 +84,24 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert report.count("Cause: _to be written._") == len(differs)
     assert "Quick scale" in report and "not comparable" in report
     for stem in ("fig5/fig5-curves", "fig5-prolong/fig5-prolong-curves", "fig6/fig6-curves",
-                 "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf"):
+                 "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf",
+                 "transfer-init/transfer-init-curves"):
         for suffix in (".png", ".svg"):
             path = out / f"{stem}{suffix}"
             assert path.is_file() and path.stat().st_size > 1000, path
     assert len(list(out.glob("fig7/fig7-trajectories-*.png"))) == 2
     assert len(list(out.glob("fig8/fig8-trajectories-*.png"))) == 4
     runs = sorted((out / "runs").iterdir())
-    assert len(runs) == 14
+    assert len(runs) == 16
     for run in runs:
         for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
                      "done.json"):
             assert (run / name).is_file(), run / name
         assert len(list((run / "checkpoints").glob("policy-*.npz"))) == QUICK.checkpoints
         lines = (run / "curves.csv").read_text().splitlines()
-        assert len(lines) == 1 + QUICK.episodes // 100
+        world = json.loads((run / "config.json").read_text())["world"]
+        episodes = QUICK.episodes if world == "office" else QUICK.transfer_episodes
+        assert len(lines) == 1 + episodes // 100
     assert len(list((out / "evals").glob("*/done.json"))) == 2 + 3 * QUICK.checkpoints * 4 - 1
     capsys.readouterr()
     # a second invocation finds every run: nothing is redone, the report is rewritten
@@ -110,7 +115,7 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    assert last.startswith("375 of 375 job(s) to run; estimated")
+    assert last.startswith("385 of 385 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
     assert last.endswith("on 2 worker(s)")

@@ -11,13 +11,14 @@ from typing import Any
 
 from app.errors import UserError
 
-CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf", "all")
+CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf", "transfer-init", "all")
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "reproduce",
-        help="re-run the paper's experiments (Figs. 5-8, Conf) and write REPORT.md",
+        help="re-run the paper's experiments (Figs. 5-8, Conf, transfer-initialised "
+        "learning) and write REPORT.md",
         description="Train and evaluate every run an experiment needs (runs shared between "
         "experiments are done once), through a local process pool or a Dask cluster, then "
         "write figures (PNG, SVG), CSV tables and DIR/REPORT.md with our numbers beside the "
@@ -29,7 +30,8 @@ def register(subparsers: Any) -> None:
                    help="seeds 0..N-1 per run (default 5; with --quick 2)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true",
-                   help="smoke scale: 2,000 episodes per run, short evaluations (same code)")
+                   help="smoke scale: 2,000 episodes per run (transfer-init: 600 in floor), "
+                   "short evaluations (same code)")
     p.add_argument("--workers", type=int, metavar="K",
                    help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS",
