@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rlpr import findings
 from rlpr.experiments import (
     INITIALISED,
     SCRATCH,
@@ -32,12 +33,13 @@ from rlpr.experiments import (
     last_conf,
     mean_over_training,
     plans,
+    series_key,
     series_runs,
     smooth,
     write_evals_csv,
     write_runs_csv,
 )
-from rlpr.sweep import METHODS, SweepResult
+from rlpr.sweep import METHODS, SweepResult, job_dir
 from sim.atomic import atomic_write_bytes
 
 # --- figures -----------------------------------------------------------------------------------
@@ -564,14 +566,29 @@ def write_report(out: Path, scale: Scale, seeds: list[int], command: str,
         sections.append(f"### {plan.name}: {plan.title}\n\n" + "".join(
             f"![{f.stem}]({f.relative_to(out).as_posix()})\n" for f in pictures)
             + f"\nFiles: {links}\n")
-    text = _markdown(scale, seeds, command, rows, sections, done, sweep)
+    text = _markdown(scale, seeds, command, rows, sections, done, sweep,
+                     _diagnostics(scale, seeds, out, rows))
     path = out / "REPORT.md"
     atomic_write_bytes(path, text.encode())
     return path
 
 
+def _diagnostics(scale: Scale, seeds: list[int], out: Path,
+                 rows: list[Claim]) -> findings.Diagnostics | None:
+    """The measurements behind the causes, when some claim differs."""
+    if not any(c.status == "differs" for c in rows):
+        return None
+    fig8 = plans(scale)["fig8"]
+    source = next((s for s in fig8.series if s.label == "tabular"), None)
+    policy = None
+    if source is not None and seeds:
+        policy = job_dir(out, "train", series_key(fig8, source, seeds[0])) / "policy.npz"
+    return findings.measure(policy)
+
+
 def _markdown(scale: Scale, seeds: list[int], command: str, rows: list[Claim],
-              sections: list[str], done: list[Plan], sweep: SweepResult | None) -> str:
+              sections: list[str], done: list[Plan], sweep: SweepResult | None,
+              diagnostics: findings.Diagnostics | None = None) -> str:
     missing = [name for name in CLAIMS if name not in {p.name for p in done}]
     head = [
         "# Reproducing Frommberger, \"Generalization and transfer learning in noise-affected "
@@ -598,10 +615,18 @@ def _markdown(scale: Scale, seeds: list[int], command: str, rows: list[Claim],
               f"{c.status} |" for c in rows]
     diffs = [c for c in rows if c.status == "differs"]
     differences = ["", "## Differences and their causes", "",
-                   "Every claim whose criterion our numbers miss (measured part generated; "
-                   "causes to be written by the lead).", ""]
-    differences += [f"- **{c.experiment}: {c.what}**: ours {c.ours}, paper {c.paper} "
-                    f"(criterion: {c.criterion}). Cause: _to be written._" for c in diffs]
+                   "Every claim whose criterion our numbers miss, and why (rlpr/findings.py; "
+                   "every number in a cause is measured when this report is made).", ""]
+    causes: dict[str, str] = {}
+    for c in diffs:
+        name, text = (findings.cause(c.experiment, c.what, diagnostics) if diagnostics
+                      else ("not measured", "The diagnostics did not run."))
+        causes.setdefault(name, text)
+        differences.append(f"- **{c.experiment}: {c.what}**: ours {c.ours}, paper {c.paper} "
+                           f"(criterion: {c.criterion}). Cause: *{name}*.")
+    if causes:
+        differences += ["", "### The causes", ""]
+        differences += [f"- *{name}*: {text}" for name, text in causes.items()]
     if not diffs:
         differences.append("- none: every measured claim meets its criterion.")
     return "\n".join(head + table + differences + ["", "## Experiments", ""] + sections

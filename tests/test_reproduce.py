@@ -81,7 +81,10 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
                for row in rows)
     assert "## Differences and their causes" in report
     differs = [row for row in rows if row.endswith("| differs |")]
-    assert report.count("Cause: _to be written._") == len(differs)
+    # every difference names its cause, and every cause named is explained once
+    assert report.count("Cause: *") == len(differs)
+    assert "### The causes" in report or not differs
+    assert "Cause: *not measured*" not in report
     assert "Quick scale" in report and "not comparable" in report
     for stem in ("fig5/fig5-curves", "fig5-prolong/fig5-prolong-curves", "fig6/fig6-curves",
                  "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf",
