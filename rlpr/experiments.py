@@ -7,7 +7,8 @@ GRLPR run with perfect lines is fig8's ad-hoc source, conf's tabular run with pe
 fig8's Eq. (5) / Eq. (2) source). ``docs/reproduce.md`` describes each experiment.
 
 - fig5: GRLPR, Eq. (1), perfect lines and rho in {1, 10, 20} (Section 4.1, Fig. 5 top).
-- fig5-prolong: rho = 20 with and without prolongation 0.05 m, rho = 1 for reference.
+- fig5-prolong: rho = 20 with and without prolongation 0.05 m, rho = 1 for reference, and
+  prolongation 0.10 m (half a hole: every hole closes).
 - fig6: GRLPR, Eq. (1), perfect lines, sigma in {95, 85, 60, 40, 20} %.
 - fig7: GRLPR, split regions (Section 5 uses them), trained with perfect lines and at
   rho = 10, run as they are (ad-hoc transfer) in ``floor``, wander mode.
@@ -144,7 +145,9 @@ def plans(scale: Scale) -> dict[str, Plan]:
             Series("rho = 10", eq1["10"]), Series("rho = 20", eq1["20"]))),
         "fig5-prolong": Plan("fig5-prolong", "Fig. 5 (bottom): prolongation at rho = 20", (
             Series("rho = 20", eq1["20"]), Series("rho = 20, prolongation 5 cm", prolonged),
-            Series("rho = 1", eq1["1"]))),
+            Series("rho = 1", eq1["1"]),
+            # half a hole's width: every 20 cm hole closes (the paper: "a few centimetres")
+            Series("rho = 20, prolongation 10 cm", run_config(scale, rho=20, prolongation=0.1)))),
         "fig6": Plan("fig6", "Fig. 6: learning with unreliable landmarks sigma", tuple(
             Series(f"sigma = {round(s * 100)} %", run_config(scale, sigma=s))
             for s in (0.95, 0.85, 0.60, 0.40, 0.20))),

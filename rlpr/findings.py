@@ -108,11 +108,13 @@ def _cause_text(experiment: str, what: str, d: Diagnostics) -> str:
             f"{_pct(r['rho = 20'].same_psi_r)} at rho = 20 (tau' bits flip in "
             f"{_pct(float(tau_prime))}); 5 cm prolongation restores only "
             f"{_pct(r['rho = 20 + 5 cm'].same_psi_r)}, because it narrows a 20 cm hole to "
-            "10 cm but closes none. Each flip is another observation, so the table grows "
-            "~10x and 40,000 episodes are not enough. Redrawing the holes once per episode "
-            "instead of every step changes nothing (measured, one seed). What the paper does "
-            "not give and would change the flip rate: the exact hole and endpoint "
-            "distributions, the sensor range, the world (its Figs. 1 and 4 are missing)."
+            "10 cm but closes none; 10 cm prolongation closes every hole (see the fig5-prolong "
+            "rows for what that does to learning). Each flip is another observation, so the "
+            "table grows ~10x and 40,000 episodes are not enough. Redrawing the holes once "
+            "per episode instead of every step changes nothing (measured, one seed). What "
+            "the paper does not give and would change the flip rate: the exact hole and "
+            "endpoint distributions, the sensor range, the world (its Figs. 1 and 4 are "
+            "missing)."
         )
         if "collisions" in what:
             near = np.mean([v for k, v in flips.items() if k.startswith("tau(")])

@@ -255,10 +255,12 @@ def _fig5(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
 
 
 def _fig5_prolong(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
-    without, prolonged, low = (mean_over_training(series_runs(plan, s.label, seeds, out))
-                               for s in plan.series)
+    without, prolonged, low, closed = (
+        mean_over_training(series_runs(plan, s.label, seeds, out)) for s in plan.series)
     final_prolonged = final(series_runs(plan, plan.series[1].label, seeds, out),
                             "final_success_rate")
+    final_closed = final(series_runs(plan, plan.series[3].label, seeds, out),
+                         "final_success_rate")
     return [
         Claim("fig5-prolong", "prolongation improves learning at rho = 20 (mean test success "
               "over training)", "significant improvement",
@@ -270,6 +272,13 @@ def _fig5_prolong(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list
                                                prolonged, low)),
         Claim("fig5-prolong", f"test success after {scale.episodes:,} episodes, rho = 20 with "
               "prolongation", "(not stated)", final_prolonged.pct(), "-", "info"),
+        Claim("fig5-prolong", "with 10 cm prolongation (every 20 cm hole closes) rho = 20 is "
+              "comparable to very low noise (mean test success over training)",
+              "comparable to rho = 1", f"10 cm {closed.pct()}, rho = 1 {low.pct()}",
+              "means within 5 points", _status(abs(closed.mean - low.mean) <= 0.05, closed, low)),
+        Claim("fig5-prolong", f"test success after {scale.episodes:,} episodes, rho = 20 with "
+              "10 cm prolongation", "95 % (reached up to rho = 20)", final_closed.pct(),
+              "mean >= 95 %", _status(final_closed.mean >= 0.95, final_closed)),
     ]
 
 

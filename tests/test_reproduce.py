@@ -38,9 +38,10 @@ def test_runs_are_shared_between_experiments() -> None:
     assert _key("fig5", "rho = 20") != _key("fig5-prolong", "rho = 20, prolongation 5 cm")
     every = jobs_for(list(plans(FULL).values()), FULL, [0, 1])
     trains = [j for j in every if j.kind == "train"]
-    # 4 (fig5) + 1 (prolongation) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular) + 1 (conf rho 10)
-    # + 2 (transfer-init in floor: from scratch and initialised; its source is conf's run)
-    assert len(trains) == 16 * 2 == len({j.key for j in trains})
+    # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular)
+    # + 1 (conf rho 10) + 2 (transfer-init in floor: from scratch and initialised; its source
+    # is conf's run)
+    assert len(trains) == 17 * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
     # fig7's ad-hoc evaluation of its perfect-lines run is fig8's at the last checkpoint
     assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1) * 2
@@ -95,7 +96,7 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(list(out.glob("fig7/fig7-trajectories-*.png"))) == 2
     assert len(list(out.glob("fig8/fig8-trajectories-*.png"))) == 4
     runs = sorted((out / "runs").iterdir())
-    assert len(runs) == 16
+    assert len(runs) == 17
     for run in runs:
         for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
                      "done.json"):
@@ -110,7 +111,7 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     # a second invocation finds every run: nothing is redone, the report is rewritten
     assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
                  "--quiet"]) == 0
-    assert capsys.readouterr().out.startswith("0 job(s) run, 3 reused")
+    assert capsys.readouterr().out.startswith("0 job(s) run, 4 reused")
 
 
 def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
@@ -118,7 +119,7 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    assert last.startswith("385 of 385 job(s) to run; estimated")
+    assert last.startswith("390 of 390 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
     assert last.endswith("on 2 worker(s)")
