@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from app.errors import UserError
+from app.errors import UserError, first_line
 from sim import benchmark
 from sim.benchmark import BenchSettings
 
@@ -96,7 +97,12 @@ def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
     results: dict[str, float] = {}
     with benchmark.one_core():
         for name in names:
-            value = BENCHMARKS[name].measure(settings)
+            try:
+                value = BENCHMARKS[name].measure(settings)
+            except Exception as error:  # one broken measurement must not lose the others
+                print(f"rlpr-lab bench: {name} failed: {type(error).__name__}: "
+                      f"{first_line(error)}", file=sys.stderr)
+                continue
             if isinstance(value, dict):
                 results.update(value)
                 _GROUP.update(dict.fromkeys(value, name))

@@ -131,7 +131,7 @@ async def _watch(url: str, viewers: int, speed: float | None, seconds: float,
     stop = asyncio.Event()
     clients = [_Viewer() for _ in range(viewers)]
     tasks = [asyncio.create_task(c.run(url, stop)) for c in clients]
-    async with httpx.AsyncClient() as http:
+    async with httpx.AsyncClient(timeout=60) as http:
         deadline = time.monotonic() + 60
         while True:
             states = (await http.get(url + "api/sessions")).json()
@@ -144,7 +144,8 @@ async def _watch(url: str, viewers: int, speed: float | None, seconds: float,
                                                     "steps_per_second": speed})
             await _command(http, url, state["id"], {"command": "play"})
         await asyncio.sleep(1.0)  # let it settle
-        before = {s["id"]: s["total_steps"] for s in (await http.get(url + "api/sessions")).json()}
+        listed = (await http.get(url + "api/sessions")).json()
+        before = {s["id"]: s["total_steps"] for s in listed}
         cpu0, t0 = _cpu_seconds(pid), time.monotonic()
         for client in clients:
             client.counting = True

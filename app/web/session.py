@@ -56,7 +56,12 @@ log = logging.getLogger(__name__)
 T = TypeVar("T")
 
 MAX_TRAIL = 2000
-_BURST_SECONDS = 0.02  # longest stretch of unthrottled stepping between queue checks
+_BURST_SECONDS = 0.01  # longest stretch of unthrottled stepping between queue checks
+_YIELD_SECONDS = 0.002
+"""Flat out, the session thread sleeps this long after each burst: without it, it holds
+the GIL so much that viser's and uvicorn's event loops cannot send the frames. Measured
+(rlpr-lab bench --only web, idle 2-core machine): without it one client got ~12 frames/s and
+twenty viewers of a shared session ~1; with it 30 and 29.6, at ~15,500 steps/s."""
 _Q_MAP_REFRESH = 2.0  # s between Q-map recomputations while the table changes
 
 
@@ -226,7 +231,7 @@ class Session:
             waits.append(next_frame - now)
         if self._playing:
             if self._speed is None:
-                waits.append(0.0)
+                waits.append(_YIELD_SECONDS)
             else:
                 waits.append(self._play_origin + (self._play_done + 1) / self._speed - now)
         return max(0.0, min(waits))
