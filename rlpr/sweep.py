@@ -366,6 +366,7 @@ def initialise_from_run(state: Any, out: str, source: str, folder: Path,
     on resume). GRLPR: the coarse tiling starts at Q' once (on resume it holds learned values).
     """
     from rlpr.policy import Policy, load_policy
+    from rlpr.training import initialise_from_transfer
     from rlpr.transfer import policy_confidence, save_transferred, vote_transfer
 
     path = job_dir(out, "train", source) / "policy.npz"
@@ -373,15 +374,7 @@ def initialise_from_run(state: Any, out: str, source: str, folder: Path,
     learned = Policy(loaded.table, loaded.meta)
     _, codes, _ = learned.rows()
     q_prime = vote_transfer(codes, learned.effective_q(), loaded.table.coarse.shape[0])
-    if q_prime.q.shape != state.table.init.shape:
-        raise ValueError(f"{path}: a policy for {q_prime.q.shape[0]} psi_r codes and "
-                         f"{q_prime.q.shape[1]} actions; this run needs "
-                         f"{state.table.init.shape[0]} and {state.table.init.shape[1]}")
-    if state.config.learn.grlpr:
-        if not resumed:
-            state.table.coarse[:] = q_prime.q  # Q = fine (0) + coarse = Q'(o', a)
-    else:
-        state.table.init[:] = q_prime.q
+    initialise_from_transfer(state, q_prime.q, resumed=resumed, source=str(path))
     conf = policy_confidence(q_prime.q)
     save_transferred(folder / "transferred.npz", q_prime,
                      {"method": "vote", "source": source, "variant": loaded.variant,

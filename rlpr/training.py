@@ -70,6 +70,26 @@ class TrainState:
     seconds: float = 0.0
 
 
+def initialise_from_transfer(state: TrainState, q_prime: np.ndarray, *, resumed: bool,
+                             source: str = "the transferred policy") -> None:
+    """Start unseen observations at Q'(o', a) (end of Section 5.2); ValueError if it does not fit.
+
+    Tabular: a new row starts at Q'(o', a) (``table.init``; not learned and not in
+    checkpoints, so it is set again on resume). GRLPR: the coarse tiling starts at Q' once
+    (Q = fine (0) + coarse); on resume it already holds learned values.
+    """
+    needed = state.table.init.shape
+    if q_prime.shape != needed:
+        raise ValueError(f"{source}: a policy for {q_prime.shape[0]} psi_r codes and "
+                         f"{q_prime.shape[1]} actions; this run needs {needed[0]} and "
+                         f"{needed[1]} (check the RLPR variant)")
+    if state.config.learn.grlpr:
+        if not resumed:
+            state.table.coarse[:] = q_prime
+    else:
+        state.table.init[:] = q_prime
+
+
 def repr_params(config: TrainConfig) -> ReprParams:
     regions = RegionConfig(box_half_size=config.sim.robot_radius, near_depth=config.near_depth,
                            outer_extent=config.sim.line_range)

@@ -108,28 +108,18 @@ def _train_config(args: argparse.Namespace):
 
 
 def _apply_init(state: Any, path: Path, resumed: bool) -> None:
-    """Start unseen observations at Q'(o', a) (Section 5.2, end).
-
-    Tabular: a new row starts at Q'(o', a) (``init``; not learned, so re-applied on resume).
-    GRLPR: the coarse tiling starts at Q' once; on resume it holds learned values already.
-    """
-    from rlpr.regions import num_bits
+    """Start unseen observations at Q'(o', a) from a transferred policy file."""
+    from rlpr.training import initialise_from_transfer
     from rlpr.transfer import load_transferred
 
     try:
         transferred, _ = load_transferred(path)
     except (ValueError, OSError) as error:
         raise UserError(str(error)) from None
-    expected = 1 << num_bits(state.config.variant)
-    if transferred.q.shape != (expected, state.config.sim.num_actions):
-        raise UserError(f"{path}: a policy for {transferred.q.shape[0]} psi_r codes and "
-                        f"{transferred.q.shape[1]} actions; this run needs {expected} and "
-                        f"{state.config.sim.num_actions} (check --variant)")
-    if state.config.learn.grlpr:
-        if not resumed:
-            state.table.coarse[:] = transferred.q  # Q = fine (0) + coarse = Q'(o', a)
-    else:
-        state.table.init[:] = transferred.q
+    try:
+        initialise_from_transfer(state, transferred.q, resumed=resumed, source=str(path))
+    except ValueError as error:
+        raise UserError(f"{error}; see --variant") from None
 
 
 def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path) -> Any:
