@@ -23,8 +23,10 @@ from app.web.panels import bits_html, legend_html, q_bars_html
 from app.web.qmap import QMap
 from app.web.scene import (
     CAMERA_FOV,
+    grid_segments,
     landmark_colour,
     line_colour,
+    outline_segments,
     polygon_mesh,
     robot_wxyz,
     top_down_camera,
@@ -50,6 +52,27 @@ def test_polygon_mesh_covers_a_concave_polygon_exactly() -> None:
     areas = np.abs(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / 2
     assert areas.sum() == pytest.approx(4 + 2)
     assert np.all(vertices[:, 2] == np.float32(0.2))
+
+
+def test_grid_lines_span_the_bounds_at_every_whole_metre() -> None:
+    segments = grid_segments(np.array([-0.5, 0.0, 2.2, 1.0]), spacing=1.0, z=0.0)
+    vertical = segments[segments[:, 0, 0] == segments[:, 1, 0]]
+    horizontal = segments[segments[:, 0, 1] == segments[:, 1, 1]]
+    assert sorted(vertical[:, 0, 0].tolist()) == [0.0, 1.0, 2.0]
+    assert sorted(horizontal[:, 0, 1].tolist()) == [0.0, 1.0]
+    np.testing.assert_allclose(vertical[:, :, 1], [[0.0, 1.0]] * 3)
+    np.testing.assert_allclose(horizontal[:, :, 0], [[-0.5, 2.2]] * 2, rtol=1e-6)
+
+
+def test_start_outlines_are_dashes_along_every_edge_of_a_closed_ring() -> None:
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    segments = outline_segments([square], 0.1, dash=0.2, gap=0.2)
+    assert segments.shape == (12, 2, 3)  # 3 dashes per 1 m edge, the closing edge included
+    lengths = np.linalg.norm(segments[:, 1, :2] - segments[:, 0, :2], axis=1)
+    np.testing.assert_allclose(lengths, 0.2, rtol=1e-6)
+    closing = segments[9:, :, :2].astype(float)  # the edge from (0, 1) back to (0, 0)
+    np.testing.assert_allclose(closing[:, 0], [[0.0, 1.0], [0.0, 0.6], [0.0, 0.2]], atol=1e-6)
+    assert outline_segments([], 0.0).shape == (0, 2, 3)
 
 
 def test_camera_sees_the_whole_world_in_a_square_view() -> None:

@@ -140,10 +140,11 @@ class SessionHub:
         )
 
     def _attach(self, session: Session, scene: viser.SceneApi, gui: viser.GuiApi,
-                atomic: Callable[[], object], on_world: Callable[[WorldView], None],
+                atomic: Callable[[], object], flush: Callable[[], None],
+                on_world: Callable[[WorldView], None],
                 ) -> tuple[SessionView, SessionController]:
         view = SessionView(scene, gui, self._world, session.config, atomic,  # type: ignore[arg-type]
-                           variant=session.state.variant, near_depth=NEAR_DEPTH,
+                           flush, variant=session.state.variant, near_depth=NEAR_DEPTH,
                            on_world=on_world)
         controller = SessionController(session, self.jobs, self.storage, view.info)
         session.set_publisher(view.publish)
@@ -198,8 +199,9 @@ class SessionHub:
                 "later.", order=-1)
             return
         session = self._new_session(f"tab-{client.client_id}")
-        view, controller = self._attach(session, client.scene, client.gui, client.atomic,
-                                        lambda w: fit_camera(client.camera, w.arrays.bounds))
+        view, controller = self._attach(
+            session, client.scene, client.gui, client.atomic, client.flush,
+            lambda w: fit_camera(client.camera, w.arrays.bounds))
         panel = self._controls(client.gui, session, view, controller)
         with self._lock:
             self._panels[client.client_id] = panel
@@ -209,7 +211,8 @@ class SessionHub:
     def _start_shared(self) -> None:
         session = self._new_session(SHARED_SESSION_ID)
         view, _ = self._attach(session, self._server.scene, self._server.gui,
-                               self._server.atomic, self._fit_all_cameras)
+                               self._server.atomic, self._server.flush,
+                               self._fit_all_cameras)
         view.info.status.content = "**Shared session** · starting…"
         session.start()
 

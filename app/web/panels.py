@@ -65,7 +65,8 @@ def legend_html(landmarks: Iterable[int], num_actions: int) -> str:
         f'<div style="{_FONT};line-height:1.7">'
         f"<b>Walls</b> (landmark id): {walls}<br>"
         f"{_swatch(PIECE_COLOUR, 'detected pieces (noisy line detection)', line=True)}"
-        f"{_swatch(GOAL_COLOUR, 'goal')}{_swatch(START_COLOUR, 'starts')}<br>"
+        f"{_swatch(GOAL_COLOUR, 'goal')}"
+        f"{_swatch(START_COLOUR, 'start areas', line=True, dashed=True)}<br>"
         f"<b>Landmark scans</b>: {scans}<br>"
         f"<b>RLPR</b>: {regions} (ring regions drawn cut at 1.6 m)<br>"
         f"<b>Q map</b>: {actions} {_swatch(UNKNOWN_COLOUR, 'no value yet')}</div>"

@@ -30,6 +30,8 @@ LANDMARK_COLOURS: tuple[tuple[int, int, int], ...] = (
 NO_LANDMARK_COLOUR = (90, 90, 90)
 GOAL_COLOUR = (40, 180, 60)
 START_COLOUR = (120, 160, 230)
+GRID_COLOUR = (222, 222, 222)
+GRID_SPACING = 1.0  # metres
 ROBOT_COLOUR = (60, 70, 90)
 HEADING_COLOUR = (230, 40, 40)
 TRAIL_COLOUR = (120, 120, 200)
@@ -160,20 +162,17 @@ class WorldScene:
 
     def _draw_world(self, world: WorldView) -> None:
         arrays = world.arrays
-        xmin, ymin, xmax, ymax = arrays.bounds
         add = self._world_nodes.append
-        add(self._scene.add_grid(
-            "/world/grid", width=float(xmax - xmin), height=float(ymax - ymin), plane="xy",
-            position=((xmin + xmax) / 2, (ymin + ymax) / 2, 0.0), cell_size=0.5,
-            section_size=1.0, cell_color=(232, 232, 232), section_color=(200, 200, 200),
-            shadow_opacity=0.0,
-        ))
-        for index, region in enumerate(world.start_regions):
-            vertices, faces = polygon_mesh(region, _START_Z)
-            add(self._scene.add_mesh_simple(
-                f"/world/start/{index}", vertices, faces, color=START_COLOUR, opacity=0.18,
-                side="double", cast_shadow=False, receive_shadow=False,
-            ))
+        # Hairlines, not viser's grid shader or filled start areas: in software WebGL (no GPU,
+        # as in the browser tests) a frame's cost grows with the pixels drawn, and a layer over
+        # the whole world costs milliseconds per frame (docs/web.md, "What a frame costs").
+        add(self._scene.add_line_segments(
+            "/world/grid", grid_segments(arrays.bounds, spacing=GRID_SPACING, z=0.0),
+            line_colour(GRID_COLOUR), thickness=1.0, thickness_units="screen"))
+        if world.start_regions:
+            add(self._scene.add_line_segments(
+                "/world/starts", outline_segments(world.start_regions, _START_Z),
+                line_colour(START_COLOUR), thickness=1.5, thickness_units="screen"))
         vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
         add(self._scene.add_mesh_simple(
             "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="double",
@@ -200,6 +199,48 @@ class WorldScene:
             self._trail.visible = True
         else:
             self._trail.visible = False
+
+
+def grid_segments(bounds: np.ndarray, *, spacing: float, z: float) -> np.ndarray:
+    """(n, 2, 3) float32 segments of the lines at every multiple of ``spacing`` metres that
+    cross ``bounds`` (xmin, ymin, xmax, ymax), spanning it."""
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+
+    def multiples(low: float, high: float) -> np.ndarray:
+        first, last = math.ceil(low / spacing - 1e-9), math.floor(high / spacing + 1e-9)
+        return spacing * np.arange(first, last + 1, dtype=float)
+
+    xs, ys = multiples(xmin, xmax), multiples(ymin, ymax)
+    segments = np.zeros((len(xs) + len(ys), 2, 3), np.float32)
+    segments[: len(xs), :, 0] = xs[:, None]
+    segments[: len(xs), 0, 1], segments[: len(xs), 1, 1] = ymin, ymax
+    segments[len(xs):, :, 1] = ys[:, None]
+    segments[len(xs):, 0, 0], segments[len(xs):, 1, 0] = xmin, xmax
+    segments[:, :, 2] = z
+    return segments
+
+
+def outline_segments(polygons: tuple[np.ndarray, ...] | list[np.ndarray], z: float, *,
+                     dash: float = 0.2, gap: float = 0.2) -> np.ndarray:
+    """(n, 2, 3) float32 dashes (``dash`` long, ``gap`` apart, metres) along the closed
+    outlines of ``polygons`` ((k, 2) each)."""
+    rows = []
+    for polygon in polygons:
+        ring = np.asarray(polygon, float)
+        for start, end in zip(ring, np.roll(ring, -1, axis=0), strict=True):
+            length = float(np.hypot(*(end - start)))
+            if length == 0.0:
+                continue
+            direction = (end - start) / length
+            begins = np.arange(0.0, length, dash + gap)
+            ends = np.minimum(begins + dash, length)
+            rows.append(np.stack([start + begins[:, None] * direction,
+                                  start + ends[:, None] * direction], axis=1))
+    segments = np.zeros((sum(len(r) for r in rows), 2, 3), np.float32)
+    if rows:
+        segments[:, :, :2] = np.concatenate(rows)
+    segments[:, :, 2] = z
+    return segments
 
 
 def trail_segments(trail: np.ndarray, z: float) -> np.ndarray:

@@ -155,7 +155,8 @@ class SessionView:
 
     def __init__(self, scene: viser.SceneApi, gui: viser.GuiApi, world: WorldView,
                  config: SimConfig, atomic: Callable[[], AbstractContextManager[None]],
-                 *, variant: str = "eq1", near_depth: float = 0.5,
+                 flush: Callable[[], None] = lambda: None, *, variant: str = "eq1",
+                 near_depth: float = 0.5,
                  on_world: Callable[[WorldView], None] | None = None) -> None:
         self.options = ViewOptions()
         self.world = WorldScene(scene, world, robot_radius=config.robot_radius)
@@ -166,6 +167,7 @@ class SessionView:
         self.info = InfoPanel(gui, world, config)
         self.followers: list[Callable[[SessionState], None]] = []  # e.g. a control panel
         self._atomic = atomic
+        self._flush = flush
         self._on_world = on_world
 
     def publish(self, frame: Frame) -> None:
@@ -185,3 +187,6 @@ class SessionView:
             self.info.show(frame)
             for follow in list(self.followers):
                 follow(frame.state)
+        # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
+        # window (frames are already limited to the session's frame rate).
+        self._flush()
