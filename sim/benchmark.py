@@ -14,8 +14,8 @@ import os
 import platform
 import statistics
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,16 +132,22 @@ def machine() -> dict[str, object]:
 
 
 @contextmanager
-def one_core() -> Iterator[None]:
-    """Pin this process to one CPU (where the OS allows it), restoring the mask afterwards."""
+def cpu_affinity(cores: Callable[[set[int]], Iterable[int]]) -> Iterator[None]:
+    """Run this process on ``cores(current mask)`` (where the OS allows it), restoring the
+    mask afterwards; processes started meanwhile inherit it."""
     getter = getattr(os, "sched_getaffinity", None)
     setter = getattr(os, "sched_setaffinity", None)
     if getter is None or setter is None:
         yield
         return
     previous = getter(0)
-    setter(0, {max(previous)})
+    setter(0, set(cores(previous)))
     try:
         yield
     finally:
         setter(0, previous)
+
+
+def one_core() -> AbstractContextManager[None]:
+    """Pin this process to one CPU, restoring the mask afterwards."""
+    return cpu_affinity(lambda mask: {max(mask)})

@@ -9,8 +9,9 @@ Figures:
 
 * ``web_client_fps``: frames (``/robot`` moves) one client receives while its session learns
   as fast as it can, and ``web_steps_per_s`` the learning speed meanwhile;
-* ``web_slider_latency_p95_ms`` (and the median): from pressing Enter on the rho slider's box
-  until the new value shows in the page (sent in the same ``atomic()`` batch as the scene);
+* ``web_slider_latency_p95_ms`` (and the median): from typing a new value into the rho
+  slider's box (a keystroke sent to Chromium) until a frame showing it has been produced (the
+  status line, sent in the same ``atomic()`` batch as the scene), the session learning flat out;
 * ``web_20_viewers_min_fps``, ``web_20_viewers_server_cores``: 20 viewers of one
   ``--shared`` session that learns at full speed; the lowest per-viewer frame rate and the
   server's CPU use in cores;
@@ -29,7 +30,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +39,8 @@ import msgspec
 import websockets
 import zstandard
 from viser import _messages as viser_messages
+
+from sim.benchmark import cpu_affinity
 
 TOKEN = "bench"
 TAB_SPEED = 50.0  # steps/s of each of the 20 tabs' sessions
@@ -85,6 +88,13 @@ def _server(mode: str) -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
         finally:
             process.terminate()
             process.wait(15)
+
+
+def _all_cores() -> AbstractContextManager[None]:
+    """Let processes started here (the browser) use every core, as a user's browser does:
+    ``rlpr-lab bench`` pins itself to one core for the kernel figures, and children inherit
+    the mask."""
+    return cpu_affinity(lambda _: range(os.cpu_count() or 1))
 
 
 class _Viewer:
@@ -162,14 +172,43 @@ async def _watch(url: str, viewers: int, speed: float | None, seconds: float,
             "server_cores": cpu / elapsed, "steps_per_s": steps / elapsed}
 
 
+# Installed once in the viewer's document: after ``__lat.expect`` is set, the first input event
+# starts a requestAnimationFrame watch for that text; ``shown`` is the start of the frame *after*
+# the first one that contains it, i.e. the frame with the new value has been produced (the
+# conservative end: it includes that frame's render and compositing). Times are epoch ms.
+_LATENCY_PROBE = """() => {
+  const lat = window.__lat = {};
+  const now = () => performance.timeOrigin + performance.now();
+  document.addEventListener('input', () => {
+    if (!lat.expect || lat.watching) return;
+    lat.watching = true;
+    const look = () => {
+      if (document.body.innerText.includes(lat.expect)) {
+        requestAnimationFrame(() => { lat.shown = now(); });
+        return;
+      }
+      requestAnimationFrame(look);
+    };
+    requestAnimationFrame(look);
+  }, true);
+}"""
+
+
 def _slider_latency(url: str, trials: int, speed: float | None = None) -> list[float]:
-    """Milliseconds from Enter on the rho box to the new value in the page, in Chromium."""
+    """Milliseconds from typing a new rho into its box (a keystroke sent to Chromium) until a
+    frame showing the new value has been produced, while the session plays at ``speed``.
+
+    The new value is sent on typing; it shows in the status line, which goes out in the same
+    ``atomic()`` batch as the scene. Focusing and selecting the box (Playwright's actionability
+    waits, which poll animation frames) happen before the clock starts; Enter, which commits
+    the same value, after it stops.
+    """
     from playwright.sync_api import sync_playwright
 
     from app.web.live import CHROMIUM, CHROMIUM_ARGS
 
     latencies: list[float] = []
-    with sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+    with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = playwright.chromium.launch_persistent_context(
             profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
             viewport={"width": 1024, "height": 700})
@@ -181,17 +220,20 @@ def _slider_latency(url: str, trials: int, speed: float | None = None) -> list[f
         for body in ({"command": "speed", "steps_per_second": speed}, {"command": "play"}):
             httpx.post(f"{url}api/sessions/{session}/commands", json=body, timeout=10)
         frame = next(f for f in page.frames if "/viewer" in f.url)
+        frame.evaluate(_LATENCY_PROBE)
         box = viewer.get_by_text("rho (holes)", exact=True).locator(
             "xpath=ancestor::*[contains(@class, 'Flex-root')][1]").locator("input").last
+        time.sleep(1.0)  # let the flat-out stream settle
         for k in range(trials):
             rho = 10 + k % 20 + (1 if k % 20 == 0 and k else 0)
-            start = time.perf_counter()  # typing sends the value already; Enter commits it
-            box.fill(str(rho))
+            box.select_text()
+            frame.evaluate("(text) => { const l = window.__lat; l.watching = false; "
+                           "delete l.shown; l.expect = text; }", f"rho {rho} ·")
+            start = 1000 * time.time()
+            page.keyboard.insert_text(str(rho))
+            frame.wait_for_function("() => window.__lat.shown !== undefined", timeout=10_000)
+            latencies.append(frame.evaluate("() => window.__lat.shown") - start)
             box.press("Enter")
-            frame.wait_for_function(
-                f"() => document.body.innerText.includes('rho {rho} ·')", polling="raf",
-                timeout=10_000)
-            latencies.append(1000 * (time.perf_counter() - start))
         context.close()
     return latencies
 
