@@ -15,6 +15,9 @@ fig8's Eq. (5) / Eq. (2) source). ``docs/reproduce.md`` describes each experimen
 - fig8: Eq. (5) policies from every checkpoint of a tabular run (Section 5.2: tabular
   sources), wandering in ``floor`` at rho = 1, 10, 20 and with perfect lines; Eq. (2) from the
   same checkpoints and ad-hoc GRLPR from the checkpoints of fig7's run at the same episodes.
+- eq5-office: the final Eq. (5) policy of fig8's tabular source wandering in ``office``, the
+  world it was trained in, perfect lines and rho in {1, 10, 20}: what the transfer does where
+  nothing is unknown but the landmarks it drops.
 - conf: Conf(pi') of the Eq. (5) transfer during tabular training, perfect lines vs rho = 10.
 - transfer-init: goal-directed tabular learning in ``floor`` from scratch vs with unseen
   observations initialised at Q'(o', a), the Eq. (5) transfer of conf's perfect-lines run
@@ -49,7 +52,9 @@ from rlpr.sweep import (
 from sim.atomic import atomic_write_bytes
 
 SMOOTH_BLOCKS = 10  # moving mean of the learning curves, per seed, in the figures
-EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "conf", "transfer-init")
+EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "eq5-office", "conf",
+               "transfer-init")
+SOURCE_WORLD = "office"  # the training world of every source run
 
 
 @dataclass(frozen=True)
@@ -94,6 +99,7 @@ class EvalItem:
     checkpoint_index: int  # 0-based; -1 is the last (the end of training)
     rho: int | None
     trajectories_seed0: bool = False
+    world: str = TARGET_WORLD  # where the policy is evaluated
 
 
 @dataclass(frozen=True)
@@ -158,6 +164,11 @@ def plans(scale: Scale) -> dict[str, Plan]:
         "fig8": Plan("fig8", "Fig. 8: Eq. (5) transfer to floor from every checkpoint", (
             Series("tabular", tabular["None"]), Series("grlpr", grlpr_split["None"])),
             tuple(fig8_evals), curves=False),
+        "eq5-office": Plan(
+            "eq5-office", f"Eq. (5) transfer of fig8's source back into {SOURCE_WORLD}, its "
+            "own training world (wander)", (Series("tabular", tabular["None"]),),
+            tuple(EvalItem("vote", "tabular", last, rho, rho is None, world=SOURCE_WORLD)
+                  for rho in (None, 1, 10, 20)), curves=False),
         "conf": Plan("conf", "Conf(pi') of the Eq. (5) transfer during training (tabular)", (
             Series("perfect lines", tabular["None"]), Series("rho = 10", tabular["10"]))),
         "transfer-init": Plan(
@@ -214,7 +225,8 @@ def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobC
     marks = checkpoint_episodes(run.train["episodes"], run.train["test_every"], run.checkpoints)
     return EvalJobConfig(source=series_key(plan, series, seed),
                          checkpoint=marks[item.checkpoint_index], method=item.method,
-                         rho=item.rho, runs=scale.eval_runs, steps=scale.eval_steps,
+                         world=item.world, rho=item.rho, runs=scale.eval_runs,
+                         steps=scale.eval_steps,
                          trajectories=item.trajectories_seed0 and seed == 0)
 
 
@@ -234,7 +246,8 @@ def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
                 job = Job("eval", eval_job, config.model_dump(), seed, eval_cost(config),
                           depends=(config.source,),
                           label=f"{plan.name} {METHODS[item.method]} of {item.series} at "
-                          f"{config.checkpoint} episodes, target rho {item.rho}, seed {seed}")
+                          f"{config.checkpoint} episodes in {item.world}, target rho "
+                          f"{item.rho}, seed {seed}")
                 jobs.setdefault(job.key, job)
     return list(jobs.values())
 

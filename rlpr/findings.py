@@ -144,7 +144,11 @@ def _cause_text(experiment: str, what: str, d: Diagnostics) -> str:
             "Q' = 0 there makes the greedy choice arbitrary; measured in floor at random "
             f"poses: {unseen} of the observations. Over 1,000 steps (~100 m) nearly every "
             "run meets one of these, so by our outlier criterion (> 50 % of runs collide) "
-            "every policy is one. The run length is our choice; the paper shows "
+            "every policy is one. The same final policies wandering in office, the world "
+            "they were trained in, collide too (the eq5-office rows): there every crash is a "
+            "failed U-turn at a corridor end (Section 5.3's first case), since psi_r does not "
+            "tell the goal's dead end from the others and the source learned to drive into "
+            "the goal's. The run length is our choice; the paper shows "
             "trajectories, not rates. Section 5.3's remedy, escape actions, is built "
             "(--escape-actions) but not part of the paper's experiment."
         )
