@@ -114,7 +114,7 @@ class Plan:
 
 
 def run_config(scale: Scale, *, variant: str = "eq1", grlpr: bool = True, rho: int | None = None,
-               prolongation: float = 0.0, sigma: float = 1.0, world: str = "office",
+               prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
                episodes: int | None = None) -> RunConfig:
     from rlpr.qlambda import LearnConfig
     from rlpr.training import TrainConfig
@@ -412,10 +412,10 @@ EVAL_COLUMNS = ("collision_rate", "mean_clearance", "middle_band_share", "mean_d
 def write_evals_csv(plan: Plan, results: list[tuple[Any, dict[str, Any]]], folder: Path) -> Path:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["method", "source", "checkpoint", "target_rho", "seed", *EVAL_COLUMNS,
-                     "key"])
+    writer.writerow(["method", "source", "checkpoint", "world", "target_rho", "seed",
+                     *EVAL_COLUMNS, "key"])
     for item, r in results:
-        writer.writerow([METHODS[item.method], item.series, r["checkpoint"],
+        writer.writerow([METHODS[item.method], item.series, r["checkpoint"], item.world,
                          "" if item.rho is None else item.rho, r["seed"],
                          *(("" if r.get(c) is None else r[c]) for c in EVAL_COLUMNS), r["key"]])
     path = folder / f"{plan.name}-evals.csv"

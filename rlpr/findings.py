@@ -28,6 +28,9 @@ SAMPLES = 2000  # random poses per diagnostic
 class Diagnostics:
     reliability: dict[str, Reliability]  # "rho = 10", "rho = 20 + 5 cm", ...
     unseen: dict[str, float]  # target noise -> share of floor observations lacking data
+    # eq5-office: mean collision rate of the Eq. (5) policies wandering in office (perfect
+    # lines), when that experiment is in the folder
+    in_source_world: float | None = None
 
 
 def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: bool,
@@ -66,6 +69,16 @@ def measure(source_policy: Path | None) -> Diagnostics:
             unseen[label] = no_data_share(transferred.has_data, "floor", SimConfig(rho=rho),
                                           split=variant == "split")
     return Diagnostics(reliability, unseen)
+
+
+def _in_source_world(d: Diagnostics) -> str:
+    if d.in_source_world is None:
+        return ""
+    return (f" The same final policies wandering in office, the world they were trained in, "
+            f"collide in {_pct(d.in_source_world)} of the runs with perfect lines (eq5-office); "
+            "the crosses of its trajectory plot sit at the corridor ends, where the robot "
+            "fails to U-turn (Section 5.3's first case): psi_r does not tell the goal's dead "
+            "end from the others, and the source learned to drive into the goal's.")
 
 
 def _pct(x: float) -> str:
@@ -144,11 +157,8 @@ def _cause_text(experiment: str, what: str, d: Diagnostics) -> str:
             "Q' = 0 there makes the greedy choice arbitrary; measured in floor at random "
             f"poses: {unseen} of the observations. Over 1,000 steps (~100 m) nearly every "
             "run meets one of these, so by our outlier criterion (> 50 % of runs collide) "
-            "every policy is one. The same final policies wandering in office, the world "
-            "they were trained in, collide too (the eq5-office rows): there every crash is a "
-            "failed U-turn at a corridor end (Section 5.3's first case), since psi_r does not "
-            "tell the goal's dead end from the others and the source learned to drive into "
-            "the goal's. The run length is our choice; the paper shows "
+            f"every policy is one.{_in_source_world(d)} The run length is our choice; the "
+            "paper shows "
             "trajectories, not rates. Section 5.3's remedy, escape actions, is built "
             "(--escape-actions) but not part of the paper's experiment."
         )

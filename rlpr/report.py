@@ -9,6 +9,7 @@ smoothed per seed by a moving mean over 10 test blocks (1,000 episodes at full s
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import itertools
 from dataclasses import dataclass
@@ -606,7 +607,13 @@ def _diagnostics(scale: Scale, seeds: list[int], out: Path,
     policy = None
     if source is not None and seeds:
         policy = job_dir(out, "train", series_key(fig8, source, seeds[0])) / "policy.npz"
-    return findings.measure(policy)
+    measured = findings.measure(policy)
+    office = plans(scale)["eq5-office"]
+    if not is_complete(office, scale, seeds, out):
+        return measured
+    rates = [float(r["collision_rate"]) for item, r in eval_results(office, scale, seeds, out)
+             if item.rho is None]
+    return dataclasses.replace(measured, in_source_world=float(np.mean(rates)))
 
 
 def _markdown(scale: Scale, seeds: list[int], command: str, rows: list[Claim],
@@ -665,7 +672,7 @@ def _timing(sweep: SweepResult | None) -> list[str]:
     return ["", "## Time", "",
             f"This invocation: {len(sweep.ran)} job(s) run, {len(sweep.skipped)} reused from "
             f"the folder, {sweep.seconds:.1f} s wall time for the sweep.",
-            f"Core-seconds in the jobs (all {len(trains)} training and {len(evals)} "
-            f"evaluation jobs of the report): training "
+            f"Core-seconds in the jobs of this invocation's experiments ({len(trains)} "
+            f"training and {len(evals)} evaluation jobs): training "
             f"{sum(float(r.get('seconds', 0)) for r in trains):.1f} s, evaluation "
             f"{sum(float(r.get('seconds', 0)) for r in evals):.1f} s."]

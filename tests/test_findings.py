@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from rlpr import findings
@@ -30,6 +32,14 @@ def test_causes_quote_the_measurements() -> None:
     assert "35% with rho = 10" in text
     for experiment in ("fig5", "fig5-prolong", "fig6", "fig8", "conf"):
         assert "Not one of the differences" not in findings.cause(experiment, "comparable", d)[1]
+
+
+def test_the_fig8_cause_quotes_the_source_world_only_when_measured() -> None:
+    what = "Eq. (5) wander collisions in floor"
+    assert "eq5-office" not in findings.cause("fig8", what, _diagnostics())[1]
+    measured = dataclasses.replace(_diagnostics(), in_source_world=0.131)
+    text = findings.cause("fig8", what, measured)[1]
+    assert "collide in 13% of the runs with perfect lines (eq5-office)" in text
 
 
 def test_no_data_share_is_zero_when_every_code_has_data() -> None:

@@ -269,7 +269,7 @@ def test_transfer_shows_conf_and_drives_in_the_target_world(
     screenshot(page, "transferred")
 
 
-def test_the_latency_probe_times_a_typed_rho_until_it_is_drawn(live_app: LiveApp) -> None:
+def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: LiveApp) -> None:
     # rlpr-lab bench's slider figure: the probe waits until each typed value is on the page
     # (and fails after 10 s otherwise); each move takes a positive, plausible time.
     from app.web.benchmark import _slider_latency

@@ -225,9 +225,11 @@ def _slider_latency(url: str, trials: int, speed: float | None = None) -> list[f
             "xpath=ancestor::*[contains(@class, 'Flex-root')][1]").locator("input").last
         time.sleep(1.0)  # let the flat-out stream settle
         for k in range(trials):
-            rho = 10 + k % 20 + (1 if k % 20 == 0 and k else 0)
+            rho = 10 + k % 20  # never the value already shown
             box.select_text()
-            frame.evaluate("(text) => { const l = window.__lat; l.watching = false; "
+            frame.evaluate("(text) => { if (document.body.innerText.includes(text)) "
+                           "throw new Error(`already on the page: ${text}`); "
+                           "const l = window.__lat; l.watching = false; "
                            "delete l.shown; l.expect = text; }", f"rho {rho} ·")
             start = 1000 * time.time()
             page.keyboard.insert_text(str(rho))

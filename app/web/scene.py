@@ -166,13 +166,16 @@ class WorldScene:
         # Hairlines, not viser's grid shader or filled start areas: in software WebGL (no GPU,
         # as in the browser tests) a frame's cost grows with the pixels drawn, and a layer over
         # the whole world costs milliseconds per frame (docs/web.md, "What a frame costs").
-        add(self._scene.add_line_segments(
-            "/world/grid", grid_segments(arrays.bounds, spacing=GRID_SPACING, z=0.0),
-            line_colour(GRID_COLOUR), thickness=1.0, thickness_units="screen"))
-        if world.start_regions:
+        grid = grid_segments(arrays.bounds, spacing=GRID_SPACING, z=0.0)
+        if len(grid):
             add(self._scene.add_line_segments(
-                "/world/starts", outline_segments(world.start_regions, _START_Z),
-                line_colour(START_COLOUR), thickness=1.5, thickness_units="screen"))
+                "/world/grid", grid, line_colour(GRID_COLOUR), thickness=1.0,
+                thickness_units="screen"))
+        starts = outline_segments(world.start_regions, _START_Z)
+        if len(starts):
+            add(self._scene.add_line_segments(
+                "/world/starts", starts, line_colour(START_COLOUR), thickness=1.5,
+                thickness_units="screen"))
         vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
         add(self._scene.add_mesh_simple(
             "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="double",
