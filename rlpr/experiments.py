@@ -15,6 +15,9 @@ fig8's Eq. (5) / Eq. (2) source). ``docs/reproduce.md`` describes each experimen
 - fig8: Eq. (5) policies from every checkpoint of a tabular run (Section 5.2: tabular
   sources), wandering in ``floor`` at rho = 1, 10, 20 and with perfect lines; Eq. (2) from the
   same checkpoints and ad-hoc GRLPR from the checkpoints of fig7's run at the same episodes.
+- fig8-escape: fig8's Eq. (5) transfer to ``floor`` from every checkpoint of a tabular run
+  trained with Section 5.3's escape actions (spin in place, back up; negatively rewarded), the
+  remedy the paper suggests for dead ends; not one of the paper's experiments.
 - eq5-office: the final Eq. (5) policy of fig8's tabular source wandering in ``office``, the
   world it was trained in, perfect lines and rho in {1, 10, 20}: what the transfer does where
   nothing is unknown but the landmarks it drops.
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,8 +56,8 @@ from rlpr.sweep import (
 from sim.atomic import atomic_write_bytes
 
 SMOOTH_BLOCKS = 10  # moving mean of the learning curves, per seed, in the figures
-EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "eq5-office", "conf",
-               "transfer-init")
+EXPERIMENTS = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office",
+               "conf", "transfer-init")
 SOURCE_WORLD = "office"  # the training world of every source run
 
 
@@ -115,14 +119,15 @@ class Plan:
 
 def run_config(scale: Scale, *, variant: str = "eq1", grlpr: bool = True, rho: int | None = None,
                prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
-               episodes: int | None = None) -> RunConfig:
+               episodes: int | None = None, escape_actions: bool = False) -> RunConfig:
     from rlpr.qlambda import LearnConfig
     from rlpr.training import TrainConfig
     from sim.config import SimConfig
 
     train = TrainConfig(episodes=scale.episodes if episodes is None else episodes,
                         variant=variant,
-                        sim=SimConfig(rho=rho, prolongation=prolongation, sigma=sigma),
+                        sim=SimConfig(rho=rho, prolongation=prolongation, sigma=sigma,
+                                      escape_actions=escape_actions),
                         learn=LearnConfig(grlpr=grlpr)).model_dump(mode="json")
     del train["seed"]
     return RunConfig(world=world, train=train, checkpoints=scale.checkpoints,
@@ -135,6 +140,7 @@ def plans(scale: Scale) -> dict[str, Plan]:
     prolonged = run_config(scale, rho=20, prolongation=0.05)
     grlpr_split = {str(r): run_config(scale, variant="split", rho=r) for r in (None, 10)}
     tabular = {str(r): run_config(scale, variant="split", grlpr=False, rho=r) for r in (None, 10)}
+    escaping = run_config(scale, variant="split", grlpr=False, escape_actions=True)
     last = scale.checkpoints - 1  # trajectories: Eq. (5) at rho 1, 10, 20 (Fig. 8) and ad-hoc
     fig8_evals = [EvalItem(method, "tabular" if method != "adhoc" else "grlpr", i, rho,
                            i == last and (rho is not None if method == "vote" else
@@ -164,6 +170,14 @@ def plans(scale: Scale) -> dict[str, Plan]:
         "fig8": Plan("fig8", "Fig. 8: Eq. (5) transfer to floor from every checkpoint", (
             Series("tabular", tabular["None"]), Series("grlpr", grlpr_split["None"])),
             tuple(fig8_evals), curves=False),
+        "fig8-escape": Plan(
+            "fig8-escape", "Eq. (5) transfer to floor from every checkpoint of a source "
+            "trained with Section 5.3's escape actions", (Series("tabular, escape actions",
+                                                           escaping),),
+            tuple(EvalItem("vote", "tabular, escape actions", i, rho,
+                           i == last and rho in (None, 10))
+                  for i in range(scale.checkpoints) for rho in (None, 1, 10, 20)),
+            curves=False),
         "eq5-office": Plan(
             "eq5-office", f"Eq. (5) transfer of fig8's source back into {SOURCE_WORLD}, its "
             "own training world (wander)", (Series("tabular", tabular["None"]),),
@@ -380,7 +394,7 @@ def copy_trajectories(results: list[tuple[Any, dict[str, Any]]], out: Path, fold
             picture = source / f"trajectories{suffix}"
             if picture.is_file():
                 tag = "perfect" if item.rho is None else f"rho{item.rho}"
-                series = item.series.replace(" ", "").replace("=", "")
+                series = re.sub(r"[^A-Za-z0-9-]", "", item.series)  # a safe file name
                 target = folder / f"{name}-trajectories-{item.method}-{series}-{tag}{suffix}"
                 atomic_write_bytes(target, picture.read_bytes())
                 copied.append(target)

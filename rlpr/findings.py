@@ -31,6 +31,9 @@ class Diagnostics:
     # eq5-office: mean collision rate of the Eq. (5) policies wandering in office (perfect
     # lines), when that experiment is in the folder
     in_source_world: float | None = None
+    # fig8-escape: mean collision rate in floor over checkpoints and seeds, perfect lines, of
+    # Eq. (5) policies whose source had escape actions, when that experiment is in the folder
+    with_escape: float | None = None
 
 
 def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: bool,
@@ -69,6 +72,16 @@ def measure(source_policy: Path | None) -> Diagnostics:
             unseen[label] = no_data_share(transferred.has_data, "floor", SimConfig(rho=rho),
                                           split=variant == "split")
     return Diagnostics(reliability, unseen)
+
+
+def _with_escape(d: Diagnostics) -> str:
+    if d.with_escape is None:
+        return ("Section 5.3's remedy, escape actions, is built (--escape-actions) but not part "
+                "of the paper's experiment.")
+    return ("Section 5.3's remedy, escape actions (not part of the paper's experiment), lowers "
+            f"the perfect-lines collisions to {_pct(d.with_escape)} (fig8-escape, mean over "
+            "checkpoints and seeds); the crosses of its trajectory plot sit at the "
+            "free-standing door posts, the 1.2 m dead end and corners.")
 
 
 def _in_source_world(d: Diagnostics) -> str:
@@ -159,8 +172,7 @@ def _cause_text(experiment: str, what: str, d: Diagnostics) -> str:
             "run meets one of these, so by our outlier criterion (> 50 % of runs collide) "
             f"every policy is one.{_in_source_world(d)} The run length is our choice; the "
             "paper shows "
-            "trajectories, not rates. Section 5.3's remedy, escape actions, is built "
-            "(--escape-actions) but not part of the paper's experiment."
+            "trajectories, not rates. " + _with_escape(d)
         )
     if experiment == "conf":
         if "increases" in what:

@@ -407,6 +407,22 @@ def _fig8(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
     return rows
 
 
+def _fig8_escape(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
+    """The issue's fig8 criteria applied to a source with escape actions: information, since
+    the paper suggests the remedy but reports no numbers for it."""
+    results = eval_results(plan, scale, seeds, out)
+    rows = []
+    for rho in (None, 1, 10, 20):
+        per = _by_checkpoint(results, "vote", rho, "collision_rate")
+        worst = Stat.of([max(float(np.mean(v)) for v in per.values())] if per else [])
+        target = "perfect lines" if rho is None else f"rho = {rho}"
+        rows.append(Claim("fig8-escape", "Eq. (5) wander collisions in floor, source trained "
+                          f"with escape actions, target {target}, worst checkpoint (mean over "
+                          "seeds)", "(not stated; Section 5.3 suggests the remedy)",
+                          f"{worst.pct()} (all: {_pooled(per)})", "-", "info"))
+    return rows
+
+
 def _eq5_office(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
     results = eval_results(plan, scale, seeds, out)
     rows = []
@@ -547,7 +563,7 @@ def write_transfer_init_csv(plan: Plan, seeds: list[int], out: Path, folder: Pat
 
 
 CLAIMS = {"fig5": _fig5, "fig5-prolong": _fig5_prolong, "fig6": _fig6, "fig7": _fig7,
-          "fig8": _fig8, "eq5-office": _eq5_office, "conf": _conf,
+          "fig8": _fig8, "fig8-escape": _fig8_escape, "eq5-office": _eq5_office, "conf": _conf,
           "transfer-init": _transfer_init}
 
 
@@ -608,12 +624,19 @@ def _diagnostics(scale: Scale, seeds: list[int], out: Path,
     if source is not None and seeds:
         policy = job_dir(out, "train", series_key(fig8, source, seeds[0])) / "policy.npz"
     measured = findings.measure(policy)
-    office = plans(scale)["eq5-office"]
-    if not is_complete(office, scale, seeds, out):
-        return measured
-    rates = [float(r["collision_rate"]) for item, r in eval_results(office, scale, seeds, out)
-             if item.rho is None]
-    return dataclasses.replace(measured, in_source_world=float(np.mean(rates)))
+    every = plans(scale)
+
+    def perfect_lines_collisions(name: str) -> float | None:
+        """Mean wander collision rate with perfect lines of experiment ``name``, if done."""
+        if not is_complete(every[name], scale, seeds, out):
+            return None
+        return float(np.mean([float(r["collision_rate"])
+                              for item, r in eval_results(every[name], scale, seeds, out)
+                              if item.rho is None]))
+
+    return dataclasses.replace(measured,
+                               in_source_world=perfect_lines_collisions("eq5-office"),
+                               with_escape=perfect_lines_collisions("fig8-escape"))
 
 
 def _markdown(scale: Scale, seeds: list[int], command: str, rows: list[Claim],

@@ -40,6 +40,9 @@ def test_the_fig8_cause_quotes_the_source_world_only_when_measured() -> None:
     measured = dataclasses.replace(_diagnostics(), in_source_world=0.131)
     text = findings.cause("fig8", what, measured)[1]
     assert "collide in 13% of the runs with perfect lines (eq5-office)" in text
+    assert "fig8-escape" not in text
+    text = findings.cause("fig8", what, dataclasses.replace(measured, with_escape=0.268))[1]
+    assert "lowers the perfect-lines collisions to 27% (fig8-escape" in text
 
 
 def test_no_data_share_is_zero_when_every_code_has_data() -> None:

@@ -40,12 +40,13 @@ def test_runs_are_shared_between_experiments() -> None:
     trains = [j for j in every if j.kind == "train"]
     # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular)
     # + 1 (conf rho 10) + 2 (transfer-init in floor: from scratch and initialised; its source
-    # is conf's run)
-    assert len(trains) == 17 * 2 == len({j.key for j in trains})
+    # is conf's run) + 1 (fig8-escape: tabular with escape actions)
+    assert len(trains) == 18 * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
     # fig7's ad-hoc evaluation of its perfect-lines run is fig8's at the last checkpoint;
-    # eq5-office evaluates fig8's last Eq. (5) policy in office at 4 noise levels
-    assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1 + 4) * 2
+    # eq5-office evaluates fig8's last Eq. (5) policy in office at 4 noise levels;
+    # fig8-escape evaluates Eq. (5) of every checkpoint of its own source at 4 noise levels
+    assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1 + 4 + FULL.checkpoints * 4) * 2
     assert all(d in {j.key for j in trains} for j in every for d in j.depends)
 
 
@@ -97,8 +98,9 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(list(out.glob("fig7/fig7-trajectories-*.png"))) == 2
     assert len(list(out.glob("fig8/fig8-trajectories-*.png"))) == 4
     assert len(list(out.glob("eq5-office/eq5-office-trajectories-*.png"))) == 1
+    assert len(list(out.glob("fig8-escape/fig8-escape-trajectories-*.png"))) == 2
     runs = sorted((out / "runs").iterdir())
-    assert len(runs) == 17
+    assert len(runs) == 18
     for run in runs:
         for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
                      "done.json"):
@@ -108,7 +110,8 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         world = json.loads((run / "config.json").read_text())["world"]
         episodes = QUICK.episodes if world == "office" else QUICK.transfer_episodes
         assert len(lines) == 1 + episodes // 100
-    assert len(list((out / "evals").glob("*/done.json"))) == 2 + 3 * QUICK.checkpoints * 4 - 1 + 4
+    assert len(list((out / "evals").glob("*/done.json"))) == (
+        2 + 3 * QUICK.checkpoints * 4 - 1 + 4 + QUICK.checkpoints * 4)
     capsys.readouterr()
     # a second invocation finds every run: nothing is redone, the report is rewritten
     assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
@@ -121,7 +124,7 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    assert last.startswith("410 of 410 job(s) to run; estimated")
+    assert last.startswith("515 of 515 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
     assert last.endswith("on 2 worker(s)")

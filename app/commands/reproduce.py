@@ -11,8 +11,8 @@ from typing import Any
 
 from app.errors import UserError
 
-CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "eq5-office", "conf", "transfer-init",
-           "all")
+CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office", "conf",
+           "transfer-init", "all")
 
 
 def register(subparsers: Any) -> None:
