@@ -11,14 +11,16 @@ from __future__ import annotations
 
 import ipaddress
 import secrets
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from app.api.guard import foreign_origin
-from app.storage import Storage
+from app.storage import Storage, check_name
+from sim.world import NAME_PATTERN
 
 _bearer = HTTPBearer(
     auto_error=False,
@@ -100,3 +102,17 @@ def require_write_access(
 
 WriteAccess = Depends(require_write_access)
 """Put into a write route's ``dependencies=[...]``."""
+
+
+def name_check(kind: str, stored_as: str = "") -> Callable[[str], str]:
+    """The dependency of a ``{name}`` path parameter of ``kind`` (world, policy, run), for
+    ``Annotated[str, Depends(name_check(kind))]``: documented with the safe-name pattern and
+    checked by :func:`app.storage.check_name` before any body is read."""
+    note = f" (stored as {stored_as})" if stored_as else ""
+    described = Path(description=f"A {kind} name: lower-case letters, digits, '-' and '_', 1 "
+                     f"to 64 characters{note}.", json_schema_extra={"pattern": NAME_PATTERN})
+
+    def checked(name: str = described) -> str:
+        return check_name(name, kind)
+
+    return checked

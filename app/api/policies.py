@@ -11,25 +11,19 @@ import math
 from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Depends, Path, Request, Response, status
+from fastapi import APIRouter, Depends, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, Field
 
-from app.api.deps import StorageDep, WriteAccess
+from app.api.deps import StorageDep, WriteAccess, name_check
 from app.api.errors import ERROR_RESPONSES
 from app.api.guard import media_type
 from app.api.limits import read_body
-from app.storage import MAX_POLICY_UPLOAD, AlreadyExists, PolicyEntry, check_name
-from sim.world import NAME_PATTERN
+from app.storage import MAX_POLICY_UPLOAD, AlreadyExists, PolicyEntry
 
 router = APIRouter(prefix="/api/policies", tags=["policies"], responses=ERROR_RESPONSES)
 
-PolicyName = Annotated[
-    str,
-    Path(description="A policy name: lower-case letters, digits, '-' and '_', 1 to 64 "
-         "characters (stored as <name>.npz).", json_schema_extra={"pattern": NAME_PATTERN}),
-]
 _NPZ = {"application/octet-stream": {"schema": {"type": "string", "format": "binary"}}}
 _UPLOAD_BODY: dict[str, Any] = {
     "requestBody": {
@@ -41,11 +35,7 @@ _UPLOAD_BODY: dict[str, Any] = {
 }
 
 
-def _checked_name(name: PolicyName) -> str:
-    return check_name(name, "policy")
-
-
-CheckedName = Annotated[str, Depends(_checked_name)]
+CheckedName = Annotated[str, Depends(name_check("policy", "<name>.npz"))]
 NpzBody = media_type("application/octet-stream", "policy upload")
 
 

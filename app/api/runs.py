@@ -9,28 +9,16 @@ from dataclasses import asdict
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Path
+from fastapi import APIRouter, Depends
 from pydantic import BaseModel, Field
 
-from app.api.deps import StorageDep
+from app.api.deps import StorageDep, name_check
 from app.api.errors import ERROR_RESPONSES
-from app.storage import RunEntry, check_name
-from sim.world import NAME_PATTERN
+from app.storage import RunEntry
 
 router = APIRouter(prefix="/api/runs", tags=["runs"], responses=ERROR_RESPONSES)
 
-RunName = Annotated[
-    str,
-    Path(description="A run folder name: lower-case letters, digits, '-' and '_', 1 to 64 "
-         "characters.", json_schema_extra={"pattern": NAME_PATTERN}),
-]
-
-
-def _checked_name(name: RunName) -> str:
-    return check_name(name, "run")
-
-
-CheckedName = Annotated[str, Depends(_checked_name)]
+CheckedName = Annotated[str, Depends(name_check("run"))]
 
 
 class RunInfo(BaseModel):

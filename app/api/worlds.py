@@ -9,32 +9,21 @@ from __future__ import annotations
 import json
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Depends, Path, Request, Response, status
+from fastapi import APIRouter, Depends, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
-from app.api.deps import StorageDep, WriteAccess
+from app.api.deps import StorageDep, WriteAccess, name_check
 from app.api.errors import ERROR_RESPONSES
 from app.api.guard import media_type
 from app.api.limits import read_body
-from app.storage import InvalidContent, WorldEntry, check_name
+from app.storage import InvalidContent, WorldEntry
 from sim.loading import MAX_FILE_BYTES
-from sim.world import NAME_PATTERN, Problem, World, world_schema_text
+from sim.world import Problem, World, world_schema_text
 
 router = APIRouter(prefix="/api/worlds", tags=["worlds"], responses=ERROR_RESPONSES)
 
-WorldName = Annotated[
-    str,
-    Path(description="A world name: lower-case letters, digits, '-' and '_', 1 to 64 "
-         "characters.", json_schema_extra={"pattern": NAME_PATTERN}),
-]
-
-
-def _checked_name(name: WorldName) -> str:
-    return check_name(name, "world")
-
-
-CheckedName = Annotated[str, Depends(_checked_name)]
+CheckedName = Annotated[str, Depends(name_check("world"))]
 """The ``{name}`` of the path, checked before any body is read."""
 JsonBody = media_type("application/json", "world")
 _WORLD_BODY: dict[str, Any] = {
