@@ -25,39 +25,28 @@ _EQ1_TAU_BITS = 6
 _SPLIT_TAU_BITS = 8
 
 
+@njit(cache=True, inline="always")
+def _slab(p0: float, d: float, low: float, high: float, t0: float,
+          t1: float) -> tuple[float, float]:
+    """[t0, t1] narrowed to where ``p0 + t d`` lies in [low, high] (empty: t0 > t1)."""
+    if d == 0.0:
+        return (t0, t1) if low <= p0 <= high else (1.0, 0.0)
+    ta = (low - p0) / d
+    tb = (high - p0) / d
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
 @njit(cache=True)
 def _hits_box(
     x0: float, y0: float, dx: float, dy: float, xmin: float, xmax: float, ymin: float, ymax: float
 ) -> bool:
     """Does the segment ``p0 + t (dx, dy)``, t in [0, 1], meet the closed box? (Liang-Barsky)"""
-    t0 = 0.0
-    t1 = 1.0
-    if dx == 0.0:
-        if x0 < xmin or x0 > xmax:
-            return False
-    else:
-        ta = (xmin - x0) / dx
-        tb = (xmax - x0) / dx
-        if ta > tb:
-            ta, tb = tb, ta
-        if ta > t0:
-            t0 = ta
-        if tb < t1:
-            t1 = tb
-        if t0 > t1:
-            return False
-    if dy == 0.0:
-        if y0 < ymin or y0 > ymax:
-            return False
-    else:
-        ta = (ymin - y0) / dy
-        tb = (ymax - y0) / dy
-        if ta > tb:
-            ta, tb = tb, ta
-        if ta > t0:
-            t0 = ta
-        if tb < t1:
-            t1 = tb
+    t0, t1 = _slab(x0, dx, xmin, xmax, 0.0, 1.0)
+    if t0 > t1:
+        return False
+    t0, t1 = _slab(y0, dy, ymin, ymax, t0, t1)
     return t0 <= t1
 
 
