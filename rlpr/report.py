@@ -185,7 +185,7 @@ def plot_fig8(results: list[tuple[Any, dict[str, Any]]], folder: Path) -> list[P
             ax.plot(x, mean, "o-", color=f"C{i}", label=METHODS[method], ms=4)
             ax.fill_between(x, [min(v) for v in values], [max(v) for v in values],
                             color=f"C{i}", alpha=0.15, lw=0)
-        ax.set_title("target: " + ("perfect lines" if rho is None else f"rho = {rho}"),
+        ax.set_title("target: " + _noise(rho),
                      fontsize=9)
         ax.set_xlabel("checkpoint (training episodes)")
         ax.grid(alpha=0.3)
@@ -372,10 +372,8 @@ def _fig8(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:
     results = eval_results(plan, scale, seeds, out)
     rows = []
     for rho, limit in ((None, 0.02), (1, 0.10), (10, 0.10), (20, 0.10)):
-        per = _by_checkpoint(results, "vote", rho, "collision_rate")
-        worst = Stat.of([max(float(np.mean(v)) for v in per.values())] if per else [])
-        target = "perfect lines" if rho is None else f"rho = {rho}"
-        rows.append(Claim("fig8", f"Eq. (5) wander collisions in floor, target {target}, "
+        worst, per = _worst_checkpoint(results, rho)
+        rows.append(Claim("fig8", f"Eq. (5) wander collisions in floor, target {_noise(rho)}, "
                           "worst checkpoint (mean over seeds)",
                           "collision-free" if rho is None else "collisions rarely occur",
                           f"{worst.pct()} (all: {_pooled(per)})", f"<= {limit:.0%}",
@@ -413,11 +411,9 @@ def _fig8_escape(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[
     results = eval_results(plan, scale, seeds, out)
     rows = []
     for rho in (None, 1, 10, 20):
-        per = _by_checkpoint(results, "vote", rho, "collision_rate")
-        worst = Stat.of([max(float(np.mean(v)) for v in per.values())] if per else [])
-        target = "perfect lines" if rho is None else f"rho = {rho}"
+        worst, per = _worst_checkpoint(results, rho)
         rows.append(Claim("fig8-escape", "Eq. (5) wander collisions in floor, source trained "
-                          f"with escape actions, target {target}, worst checkpoint (mean over "
+                          f"with escape actions, target {_noise(rho)}, worst checkpoint (mean over "
                           "seeds)", "(not stated; Section 5.3 suggests the remedy)",
                           f"{worst.pct()} (all: {_pooled(per)})", "-", "info"))
     return rows
@@ -429,11 +425,22 @@ def _eq5_office(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[C
     for rho in (None, 1, 10, 20):
         rates = [float(r["collision_rate"]) for item, r in results
                  if item.method == "vote" and item.rho == rho]
-        target = "perfect lines" if rho is None else f"rho = {rho}"
         rows.append(Claim("eq5-office", "Eq. (5) wander collisions in office, the source's own "
-                          f"training world, target {target}, last checkpoint", "(not stated)",
+                          f"training world, target {_noise(rho)}, last checkpoint", "(not stated)",
                           Stat.of(rates).pct(), "-", "info"))
     return rows
+
+
+def _noise(rho: int | None) -> str:
+    return "perfect lines" if rho is None else f"rho = {rho}"
+
+
+def _worst_checkpoint(results: list[tuple[Any, dict[str, Any]]],
+                      rho: int | None) -> tuple[Stat, dict[int, list[float]]]:
+    """Eq. (5) collision rates by checkpoint at target ``rho``, and the worst checkpoint's mean
+    over seeds."""
+    per = _by_checkpoint(results, "vote", rho, "collision_rate")
+    return Stat.of([max(float(np.mean(v)) for v in per.values())] if per else []), per
 
 
 def _pooled(per: dict[int, list[float]]) -> str:
