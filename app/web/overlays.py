@@ -20,7 +20,7 @@ import numpy as np
 import viser
 
 from app.web.qmap import QMap
-from app.web.scene import landmark_colour, line_colour, polygon_mesh
+from app.web.scene import dashes, landmark_colour, line_colour, polygon_mesh, segments_3d
 from rlpr.regions import NEAR, RegionConfig, Variant, boundary_segments, regions, tau_prime_pairs
 from sim.simulator import Observation
 
@@ -29,7 +29,6 @@ _LINES_Z, _RAYS_Z, _RING_Z, _NEAR_Z, _EDGE_Z, _MAP_Z, _HEAT_Z = (
 PIECE_COLOUR = (25, 25, 25)
 NOTHING_COLOUR = (175, 175, 175)
 DROPPED_COLOUR = (60, 60, 60)
-DASH, GAP = 0.12, 0.10
 DISPLAY_EXTENT = 1.6  # m: ring regions drawn cut here (they reach the 4 m line range)
 RING_OFF, RING_ON = ((150, 160, 185), 0.05), ((40, 110, 220), 0.22)
 NEAR_OFF, NEAR_ON = ((246, 193, 119), 0.12), ((235, 120, 0), 0.6)
@@ -37,26 +36,6 @@ EDGE_OFF, EDGE_ON = (170, 170, 190), (210, 30, 30)
 ACTION_COLOURS = ((46, 160, 67), (31, 119, 180), (255, 127, 14), (148, 103, 189), (140, 86, 75))
 UNKNOWN_COLOUR = (215, 215, 215)
 MapQuantity = Literal["greedy action", "max Q"]
-
-
-def segments_3d(rows: np.ndarray, z: float) -> np.ndarray:
-    """(n, 4) rows (x0, y0, x1, y1) as (n, 2, 3) float32 line-segment points at height z."""
-    points = np.zeros((len(rows), 2, 3), np.float32)
-    points[:, 0, :2] = rows[:, :2]
-    points[:, 1, :2] = rows[:, 2:4]
-    points[:, :, 2] = z
-    return points
-
-
-def dashes(start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """(k, 4) dash segments along start -> end (DASH long, GAP apart)."""
-    length = float(np.hypot(*(end - start)))
-    if length == 0:
-        return np.zeros((0, 4))
-    direction = (end - start) / length
-    begins = np.arange(0.0, length, DASH + GAP)
-    ends = np.minimum(begins + DASH, length)
-    return np.column_stack([start + begins[:, None] * direction, start + ends[:, None] * direction])
 
 
 def ray_segments(origin: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:

@@ -35,6 +35,7 @@ GRID_SPACING = 1.0  # metres
 ROBOT_COLOUR = (60, 70, 90)
 HEADING_COLOUR = (230, 40, 40)
 TRAIL_COLOUR = (120, 120, 200)
+DASH, GAP = 0.12, 0.10  # m, dashed scene lines (scans lost to sigma)
 
 
 def landmark_colour(landmark: int) -> tuple[int, int, int]:
@@ -223,27 +224,35 @@ def grid_segments(bounds: np.ndarray, *, spacing: float, z: float) -> np.ndarray
     return segments
 
 
+def segments_3d(rows: np.ndarray, z: float) -> np.ndarray:
+    """(n, 4) rows (x0, y0, x1, y1) as (n, 2, 3) float32 line-segment points at height z."""
+    points = np.zeros((len(rows), 2, 3), np.float32)
+    points[:, 0, :2] = rows[:, :2]
+    points[:, 1, :2] = rows[:, 2:4]
+    points[:, :, 2] = z
+    return points
+
+
+def dashes(start: np.ndarray, end: np.ndarray, dash: float = DASH,
+           gap: float = GAP) -> np.ndarray:
+    """(k, 4) dash segments along start -> end (``dash`` long, ``gap`` apart, metres)."""
+    length = float(np.hypot(*(end - start)))
+    if length == 0:
+        return np.zeros((0, 4))
+    direction = (end - start) / length
+    begins = np.arange(0.0, length, dash + gap)
+    ends = np.minimum(begins + dash, length)
+    return np.column_stack([start + begins[:, None] * direction, start + ends[:, None] * direction])
+
+
 def outline_segments(polygons: tuple[np.ndarray, ...] | list[np.ndarray], z: float, *,
                      dash: float = 0.2, gap: float = 0.2) -> np.ndarray:
     """(n, 2, 3) float32 dashes (``dash`` long, ``gap`` apart, metres) along the closed
     outlines of ``polygons`` ((k, 2) each)."""
-    rows = []
-    for polygon in polygons:
-        ring = np.asarray(polygon, float)
-        for start, end in zip(ring, np.roll(ring, -1, axis=0), strict=True):
-            length = float(np.hypot(*(end - start)))
-            if length == 0.0:
-                continue
-            direction = (end - start) / length
-            begins = np.arange(0.0, length, dash + gap)
-            ends = np.minimum(begins + dash, length)
-            rows.append(np.stack([start + begins[:, None] * direction,
-                                  start + ends[:, None] * direction], axis=1))
-    segments = np.zeros((sum(len(r) for r in rows), 2, 3), np.float32)
-    if rows:
-        segments[:, :, :2] = np.concatenate(rows)
-    segments[:, :, 2] = z
-    return segments
+    rings = [np.asarray(polygon, float) for polygon in polygons]
+    rows = [dashes(start, end, dash, gap) for ring in rings
+            for start, end in zip(ring, np.roll(ring, -1, axis=0), strict=True)]
+    return segments_3d(np.concatenate(rows) if rows else np.zeros((0, 4)), z)
 
 
 def trail_segments(trail: np.ndarray, z: float) -> np.ndarray:
