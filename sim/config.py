@@ -66,6 +66,9 @@ class SimConfig(BaseModel):
     endpoint_jitter: float = Field(0.05, ge=0, le=1, description="[choice] Endpoints of noisy pieces move up to this far in a random direction, m.")
     prolongation: float = Field(0.0, ge=0, le=1, description="[paper: 'a few centimetres'] Each detected piece is lengthened by this at both ends, m. The paper's trick uses 0.05 ([choice]).")
     noise_redraw: Literal["step", "episode"] = Field("step", description="[choice] Draw the holes anew every observation ('step') or once per episode ('episode'). Endpoint jitter is always drawn per observation.")
+    hole_count: Literal["proportional", "per-line"] = Field("proportional", description="[choice] k holes per hole_unit_length of a wall's length ('proportional', stochastic rounding) or k holes per wall or line whatever its length ('per-line'). The paper: k holes 'into each line segment l of a length of 5 meters'.")
+    hole_placement: Literal["independent", "separate"] = Field("independent", description="[choice] Hole centres uniform along the wall, free to overlap and to reach past an end ('independent'), or holes inside the wall and apart from each other, so n holes always give n + 1 pieces ('separate').")
+    merge_collinear: bool = Field(False, description="[choice] Line detection sees collinear walls that touch end to end as one line, and the noise applies to that line: a range finder knows nothing of landmark ids (sim/lines.py). Off: every wall is its own line.")
     max_lines: int = Field(1024, ge=16, le=65536, description="Capacity of the detected-line buffer; lines beyond it are dropped.")
 
     @property
@@ -106,6 +109,9 @@ class SimConfig(BaseModel):
             endpoint_jitter=self.endpoint_jitter,
             prolongation=self.prolongation,
             redraw_per_step=self.noise_redraw == "step",
+            holes_per_line=self.hole_count == "per-line",
+            holes_separate=self.hole_placement == "separate",
+            merge_collinear=self.merge_collinear,
             max_lines=self.max_lines,
         )
 
@@ -140,4 +146,7 @@ class SimParams(NamedTuple):
     endpoint_jitter: float
     prolongation: float
     redraw_per_step: bool
+    holes_per_line: bool
+    holes_separate: bool
+    merge_collinear: bool
     max_lines: int

@@ -23,6 +23,7 @@ from sim.arrays import WorldArrays
 from sim.config import BACK_UP, COLLISION, GOAL, RUNNING, SPIN, TIMEOUT, SimConfig
 from sim.kernels.noise import draw_holes, max_holes_per_wall
 from sim.kernels.robot import move, random_start
+from sim.lines import JOINT_TOLERANCE, collinear_chains
 
 MIN_PIECE = 1e-9
 """Visible pieces shorter than this (metres) are dropped, as in the kernels."""
@@ -118,6 +119,31 @@ def reference_visible(walls: np.ndarray, pose: np.ndarray, line_range: float) ->
             if b != a:
                 seen = seen.difference(shadow_array[b])
         result.extend(_merge_and_drop(a, _parameters(seen, wall), math.hypot(*d)))
+    return result
+
+
+def reference_line_intervals(walls: np.ndarray, lines: np.ndarray, line_of_wall: np.ndarray,
+                             visible: list[Interval]) -> list[Interval]:
+    """The visible wall intervals as intervals of their lines (``sim/lines.py``), joined where
+    they touch: each interval's end points are projected onto its line by shapely, sorted,
+    and intervals less than ``JOINT_TOLERANCE`` apart merged. Ordered by line, then t."""
+    by_line: dict[int, list[tuple[float, float]]] = {}
+    for wall, t0, t1 in visible:
+        line = int(line_of_wall[wall])
+        axis = LineString(lines[line].reshape(2, 2))
+        a, d = walls[wall, :2], walls[wall, 2:] - walls[wall, :2]
+        ends = [axis.project(Point(*(a + t * d)), normalized=True) for t in (t0, t1)]
+        by_line.setdefault(line, []).append((min(ends), max(ends)))
+    result: list[Interval] = []
+    for line in sorted(by_line):
+        length = math.hypot(*(lines[line, 2:] - lines[line, :2]))
+        merged: list[list[float]] = []
+        for t0, t1 in sorted(by_line[line]):
+            if merged and (t0 - merged[-1][1]) * length <= JOINT_TOLERANCE:
+                merged[-1][1] = max(merged[-1][1], t1)
+            else:
+                merged.append([t0, t1])
+        result.extend((line, t0, t1) for t0, t1 in merged)
     return result
 
 
@@ -245,7 +271,9 @@ class ReferenceSimulator:
         self._lines = wall_lines(arrays.walls)
         self._goal = Polygon(arrays.goal)
         shapely.prepare(self._goal)
-        capacity = max_holes_per_wall(arrays.walls, self.params.rho, config.hole_unit_length)
+        self.chains = collinear_chains(arrays.walls)
+        self.units = self.chains.lines if config.merge_collinear else arrays.walls
+        capacity = max_holes_per_wall(self.chains.lines, self.params.rho, config.hole_unit_length)
         self.holes = np.zeros((len(arrays.walls), capacity, 2))
         self.hole_count = np.zeros(len(arrays.walls), dtype=np.int64)
 
@@ -260,7 +288,7 @@ class ReferenceSimulator:
             self.pose[:] = pose
         self.steps, self.status = 0, RUNNING
         if self.params.rho >= 0 and not self.params.redraw_per_step:
-            self._draw_holes(np.arange(len(a.walls)))
+            self._draw_holes(np.arange(len(self.units)))
         return self.observe()
 
     def step(self, action: int) -> tuple[float, int]:
@@ -284,9 +312,8 @@ class ReferenceSimulator:
         return reward, status
 
     def _draw_holes(self, indices: np.ndarray) -> None:
-        c = self.config
-        draw_holes(self.rng, self.arrays.walls, indices.astype(np.int64), len(indices),
-                   self.params.rho, c.hole_width, c.hole_unit_length, self.holes, self.hole_count)
+        draw_holes(self.rng, self.units, indices.astype(np.int64), len(indices), self.params,
+                   self.holes, self.hole_count)
 
     def observe(self) -> ReferenceObservation:
         c, a, pose = self.config, self.arrays, self.pose
@@ -300,14 +327,22 @@ class ReferenceSimulator:
             a.walls, a.landmarks, pose, self.params.ray_angles, c.landmark_range, dropped
         )
         visible = reference_visible(a.walls, pose, c.line_range)
+        seen = visible
+        if c.merge_collinear:
+            seen = reference_line_intervals(a.walls, self.chains.lines, self.chains.line_of_wall,
+                                            visible)
+            # the kernel draws holes for the lines of the near walls, in order of appearance
+            near = np.array(list(dict.fromkeys(self.chains.line_of_wall[near].tolist())),
+                            dtype=np.int64)
         if c.rho is None:
-            pieces, jitter, jitter_size = visible, np.zeros((len(visible), 4)), 0.0
+            pieces, jitter, jitter_size = seen, np.zeros((len(seen), 4)), 0.0
         else:
             if self.params.redraw_per_step:
                 self._draw_holes(near)
-            pieces = reference_pieces(a.walls, visible, self.holes, self.hole_count)
+            pieces = reference_pieces(self.units, seen, self.holes, self.hole_count)
             jitter, jitter_size = self.rng.random((len(pieces), 4)), c.endpoint_jitter
-        world, robot = reference_lines(a.walls, pieces, pose, jitter, jitter_size, c.prolongation)
+        world, robot = reference_lines(self.units, pieces, pose, jitter, jitter_size,
+                                       c.prolongation)
         return ReferenceObservation(ids, hits, distances, visible, pieces, world, robot)
 
 

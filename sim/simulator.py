@@ -67,14 +67,14 @@ class Simulator:
         old = self._params
         self.config = config
         self._params = config.kernel_params()
-        holes = max_holes_per_wall(self.arrays.walls, self._params.rho,
+        holes = max_holes_per_wall(self.buffers.lines_geometry, self._params.rho,
                                    self._params.hole_unit_length)
         lines = self.buffers.lines.shape[0]
         if holes > self.buffers.holes.shape[1] or self._params.max_lines != lines:
             self.buffers = make_buffers(self.arrays, self._params)
-        noise_changed = (old.rho, old.hole_width, old.hole_unit_length, old.redraw_per_step) != (
-            self._params.rho, self._params.hole_width, self._params.hole_unit_length,
-            self._params.redraw_per_step)
+        hole_fields = ("rho", "hole_width", "hole_unit_length", "redraw_per_step",
+                       "holes_per_line", "holes_separate", "merge_collinear")
+        noise_changed = any(getattr(old, f) != getattr(self._params, f) for f in hole_fields)
         if noise_changed:  # holes drawn once per episode must match the new noise now
             draw_episode_holes(self.arrays.walls, self._params, self.rng, self.buffers)
 

@@ -27,11 +27,13 @@ from sim.kernels.sensing import (
     make_buffers,
     observe,
 )
+from sim.lines import collinear_chains
 from sim.loading import list_worlds, load_world
 from sim.reference import (
     ReferenceSimulator,
     reference_collides,
     reference_landmarks,
+    reference_line_intervals,
     reference_lines,
     reference_pieces,
     reference_random_policy_steps,
@@ -47,14 +49,18 @@ def property_settings(max_examples: int) -> settings:
                     suppress_health_check=[HealthCheck.too_slow])
 
 configs = st.builds(
-    lambda rho, prolongation, sigma, line_range: SimConfig(
+    lambda rho, prolongation, sigma, line_range, merge, count, placement: SimConfig(
         rho=rho, prolongation=prolongation, sigma=sigma, line_range=line_range,
-        landmark_range=line_range + 0.5, max_lines=8192,
+        landmark_range=line_range + 0.5, max_lines=8192, merge_collinear=merge,
+        hole_count=count, hole_placement=placement,
     ),
     rho=st.sampled_from([None, 1, 10, 20]),
     prolongation=st.sampled_from([0.0, 0.05]),
     sigma=st.sampled_from([1.0, 0.6]),
     line_range=st.sampled_from([2.5, 4.0, 6.0]),
+    merge=st.booleans(),
+    count=st.sampled_from(["proportional", "per-line"]),
+    placement=st.sampled_from(["independent", "separate"]),
 )
 
 
@@ -86,16 +92,21 @@ def check_observation(arrays: WorldArrays, config: SimConfig, pose: np.ndarray,
     counts = buf.counts
     assert_same_intervals(kernel_intervals(buf.vis_wall, buf.vis_t0, buf.vis_t1, counts[1]),
                           visible, f"visible at {where}")
+    units, seen = arrays.walls, visible
+    if config.merge_collinear:
+        chains = collinear_chains(arrays.walls)
+        units = chains.lines
+        seen = reference_line_intervals(arrays.walls, chains.lines, chains.line_of_wall, visible)
     if config.rho is None:
-        pieces, jitter_size = visible, 0.0
+        pieces, jitter_size = seen, 0.0
     else:
-        pieces = reference_pieces(arrays.walls, visible, buf.holes, buf.hole_count)
+        pieces = reference_pieces(units, seen, buf.holes, buf.hole_count)
         assert_same_intervals(
             kernel_intervals(buf.piece_wall, buf.piece_t0, buf.piece_t1, counts[2]),
             pieces, f"pieces at {where}",
         )
         jitter_size = config.endpoint_jitter
-    world, robot = reference_lines(arrays.walls, pieces, pose, buf.jitter, jitter_size,
+    world, robot = reference_lines(units, pieces, pose, buf.jitter, jitter_size,
                                    config.prolongation)
     assert num_lines == len(pieces)
     np.testing.assert_allclose(buf.lines_world[:num_lines], world, rtol=0, atol=TOLERANCE)
@@ -167,10 +178,13 @@ NOISY_CONFIGS = [
     SimConfig(),
     SimConfig(rho=20, prolongation=0.05, sigma=0.6),
     SimConfig(rho=10, noise_redraw="episode", step_limit=30),
+    SimConfig(rho=10, merge_collinear=True, hole_count="per-line", hole_placement="separate"),
+    SimConfig(rho=20, merge_collinear=True, noise_redraw="episode", step_limit=30),
 ]
+NOISY_IDS = ["perfect", "rho20-sigma", "episode", "merged-per-line-separate", "merged-episode"]
 
 
-@pytest.mark.parametrize("config", NOISY_CONFIGS, ids=["perfect", "rho20-sigma", "episode"])
+@pytest.mark.parametrize("config", NOISY_CONFIGS, ids=NOISY_IDS)
 def test_reference_loop_reproduces_the_compiled_loop(config: SimConfig) -> None:
     """Same seed: the shapely loop takes exactly the compiled loop's random draws."""
     arrays = office_arrays()
@@ -184,7 +198,7 @@ def test_reference_loop_reproduces_the_compiled_loop(config: SimConfig) -> None:
     assert compiled[0] > 1 and compiled[1] > 400  # several episodes, lines seen
 
 
-@pytest.mark.parametrize("config", NOISY_CONFIGS[1:], ids=["rho20-sigma", "episode"])
+@pytest.mark.parametrize("config", NOISY_CONFIGS[1:], ids=NOISY_IDS[1:])
 def test_reference_simulator_follows_the_kernel_step_by_step(config: SimConfig) -> None:
     arrays, params = office_arrays(), config.kernel_params()
     start = np.array([1.0, 1.0, 0.3])
@@ -206,8 +220,8 @@ def test_reference_simulator_follows_the_kernel_step_by_step(config: SimConfig) 
 
 
 @pytest.mark.parametrize("world_name", list_worlds())
-@pytest.mark.parametrize("config", [SimConfig(max_lines=8192), NOISY_CONFIGS[1]],
-                         ids=["perfect", "rho20"])
+@pytest.mark.parametrize("config", [SimConfig(max_lines=8192), NOISY_CONFIGS[1],
+                                    NOISY_CONFIGS[3]], ids=["perfect", "rho20", "rho10-merged"])
 def test_kernel_matches_reference_on_the_shipped_worlds(world_name: str, config: SimConfig) -> None:
     arrays = world_arrays(load_world(world_name))
     rng = np.random.default_rng(zlib.crc32(world_name.encode()))

@@ -32,9 +32,11 @@ from sim.kernels.noise import (
     draw_holes,
     draw_jitter,
     max_holes_per_wall,
+    merge_into_lines,
     pieces_to_lines,
 )
 from sim.kernels.robot import collides, in_goal, move
+from sim.lines import JOINT_TOLERANCE, collinear_chains
 
 
 class SensorBuffers(NamedTuple):
@@ -58,6 +60,16 @@ class SensorBuffers(NamedTuple):
     lines: np.ndarray  # (cap, 4) float64 detected segments, robot frame
     counts: np.ndarray  # (4,) int64: near walls, visible pieces, noisy pieces, lines
     scratch: np.ndarray  # (num_walls, 2) float64
+    # the lines of collinear walls (sim/lines.py), used when params.merge_collinear is on
+    lines_geometry: np.ndarray  # (num_lines, 4) float64 the lines, as walls are
+    line_of_wall: np.ndarray  # (num_walls,) int64
+    line_span: np.ndarray  # (num_walls, 2) float64 a wall's ends as parameters of its line
+    line_tolerance: np.ndarray  # (num_lines,) float64 JOINT_TOLERANCE as a parameter
+    near_lines: np.ndarray  # (num_lines,) int64 lines of the near walls
+    line_marked: np.ndarray  # (num_lines,) bool scratch
+    merged_line: np.ndarray  # (cap,) int64 visible intervals of lines, merged
+    merged_t0: np.ndarray
+    merged_t1: np.ndarray
 
 
 def make_buffers(arrays: WorldArrays, params: SimParams) -> SensorBuffers:
@@ -65,7 +77,11 @@ def make_buffers(arrays: WorldArrays, params: SimParams) -> SensorBuffers:
     num_walls = arrays.walls.shape[0]
     cap = params.max_lines
     num_rays = params.ray_angles.shape[0]
-    holes = max_holes_per_wall(arrays.walls, params.rho, params.hole_unit_length)
+    chains = collinear_chains(arrays.walls)
+    num_lines = chains.lines.shape[0]
+    lengths = np.hypot(chains.lines[:, 2] - chains.lines[:, 0],
+                       chains.lines[:, 3] - chains.lines[:, 1])
+    holes = max_holes_per_wall(chains.lines, params.rho, params.hole_unit_length)
     return SensorBuffers(
         near=np.zeros(num_walls, np.int64),
         landmarks=np.full(num_rays, -1, np.int64),
@@ -85,6 +101,15 @@ def make_buffers(arrays: WorldArrays, params: SimParams) -> SensorBuffers:
         lines=np.zeros((cap, 4), np.float64),
         counts=np.zeros(4, np.int64),
         scratch=np.zeros((max(num_walls, 1), 2), np.float64),
+        lines_geometry=chains.lines,
+        line_of_wall=chains.line_of_wall,
+        line_span=chains.span,
+        line_tolerance=JOINT_TOLERANCE / np.maximum(lengths, JOINT_TOLERANCE),
+        near_lines=np.zeros(num_lines, np.int64),
+        line_marked=np.zeros(num_lines, np.bool_),
+        merged_line=np.zeros(cap, np.int64),
+        merged_t0=np.zeros(cap, np.float64),
+        merged_t1=np.zeros(cap, np.float64),
     )
 
 
@@ -120,38 +145,61 @@ def to_robot_frame(pose: np.ndarray, world: np.ndarray, n: int, out: np.ndarray)
 
 
 @njit(cache=True)
+def _near_lines(buf: SensorBuffers) -> int:
+    """The lines of the near walls, each once, in order of first appearance."""
+    n = 0
+    for k in range(buf.counts[0]):
+        line = buf.line_of_wall[buf.near[k]]
+        if not buf.line_marked[line]:
+            buf.line_marked[line] = True
+            buf.near_lines[n] = line
+            n += 1
+    for k in range(n):
+        buf.line_marked[buf.near_lines[k]] = False
+    return n
+
+
+@njit(cache=True)
 def detect_lines(
     pose: np.ndarray, walls: np.ndarray, params: SimParams, rng: np.random.Generator,
     buf: SensorBuffers, redraw_holes: bool,
 ) -> int:
-    """Visible parts of the walls, cut by the rho holes, jittered, prolonged, robot frame."""
+    """Visible parts of the walls, cut by the rho holes, jittered, prolonged, robot frame.
+
+    With ``merge_collinear`` the visible parts are first joined into the lines of collinear
+    walls (sim/lines.py), and holes, jitter and prolongation apply to those lines.
+    """
     n_near = buf.counts[0]
     n_vis = visible_intervals(
         pose[0], pose[1], params.line_range, walls, buf.near, n_near,
         buf.vis_wall, buf.vis_t0, buf.vis_t1, buf.scratch,
     )
     buf.counts[1] = n_vis
+    units, unit, t0, t1, n_units = walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis
+    if params.merge_collinear:
+        units, unit, t0, t1 = buf.lines_geometry, buf.merged_line, buf.merged_t0, buf.merged_t1
+        n_units = merge_into_lines(buf.line_of_wall, buf.line_span, buf.vis_wall, buf.vis_t0,
+                                   buf.vis_t1, n_vis, unit, t0, t1, buf.line_tolerance)
     if params.rho >= 0:
         if redraw_holes:
-            draw_holes(
-                rng, walls, buf.near, n_near, params.rho, params.hole_width,
-                params.hole_unit_length, buf.holes, buf.hole_count,
-            )
+            if params.merge_collinear:
+                draw_holes(rng, units, buf.near_lines, _near_lines(buf), params, buf.holes,
+                           buf.hole_count)
+            else:
+                draw_holes(rng, units, buf.near, n_near, params, buf.holes, buf.hole_count)
         n_pieces = cut_holes(
-            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.holes, buf.hole_count,
+            units, unit, t0, t1, n_units, buf.holes, buf.hole_count,
             buf.piece_wall, buf.piece_t0, buf.piece_t1,
         )
         draw_jitter(rng, n_pieces, buf.jitter)
-        jitter_size = params.endpoint_jitter
         n_lines = pieces_to_lines(
-            walls, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
-            jitter_size, params.prolongation, buf.lines_world,
+            units, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
+            params.endpoint_jitter, params.prolongation, buf.lines_world,
         )
     else:
-        n_pieces = n_vis
+        n_pieces = n_units
         n_lines = pieces_to_lines(
-            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.jitter,
-            0.0, params.prolongation, buf.lines_world,
+            units, unit, t0, t1, n_units, buf.jitter, 0.0, params.prolongation, buf.lines_world,
         )
     buf.counts[2] = n_pieces
     buf.counts[3] = n_lines
@@ -180,9 +228,9 @@ def draw_episode_holes(walls: np.ndarray, params: SimParams, rng: np.random.Gene
                        buf: SensorBuffers) -> None:
     """With ``noise_redraw = "episode"``: the holes of every wall, once per episode."""
     if params.rho >= 0 and not params.redraw_per_step:
-        everything = np.arange(walls.shape[0])
-        draw_holes(rng, walls, everything, walls.shape[0], params.rho, params.hole_width,
-                   params.hole_unit_length, buf.holes, buf.hole_count)
+        units = buf.lines_geometry if params.merge_collinear else walls
+        everything = np.arange(units.shape[0])
+        draw_holes(rng, units, everything, units.shape[0], params, buf.holes, buf.hole_count)
 
 
 @njit(cache=True)
