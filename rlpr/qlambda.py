@@ -8,15 +8,17 @@ dropped.
 
 GRLPR (Section 3.2): tile coding over the landmark part with one tile that holds the whole
 landmark space. We realise it as two tilings whose values are summed ([choice]):
-Q(o, a) = fine[(c, psi_r), a] + coarse[psi_r, a]; each tiling steps by alpha / 2, so one
-update of a lone (o, a) moves Q(o, a) by alpha * delta * e as in the tabular case. Each
+Q(o, a) = fine[(c, psi_r), a] + coarse[psi_r, a]. How the two share the step size alpha is a
+[choice] (``grlpr_step``): each tiling steps by alpha / 2 ("split", Sutton & Barto's alpha /
+number of tilings), so one update of a lone (o, a) moves Q(o, a) by alpha * delta * e as in
+the tabular case; or each by alpha ("each"). Each
 tiling has its own traces (linear function approximation with binary features): replacing
 traces set the coarse tile's trace to 1, however many observations with that psi_r are traced.
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -35,13 +37,15 @@ class LearnConfig(BaseModel):
     gamma: float = Field(0.98, ge=0, le=1, description="[paper] Discount factor.")
     lam: float = Field(0.9, ge=0, le=1, description="[paper] Trace decay lambda.")
     grlpr: bool = Field(False, description="[paper] GRLPR: generalise over the landmark part with a tile holding the whole landmark space.")
+    grlpr_step: Literal["split", "each"] = Field("split", description="[choice] How GRLPR's two tilings share alpha (the paper: 'tile coding' and alpha = 0.05): each steps by alpha / 2 ('split', so Q moves by alpha delta e as in the tabular case) or each by alpha ('each').")
     accumulating: bool = Field(False, description="Accumulating instead of replacing traces.")
     trace_cutoff: float = Field(1e-3, ge=0, lt=1, description="[choice] Traces below this are dropped (sparse traces).")
     max_traces: int = Field(512, ge=8, le=65536, description="[choice] Capacity of each trace list; beyond it the weakest entry is dropped.")
 
     def kernel_params(self) -> LearnParams:
+        share = 1.0 if not self.grlpr or self.grlpr_step == "each" else 0.5
         return LearnParams(self.epsilon, self.alpha, self.gamma, self.lam, self.grlpr,
-                           self.accumulating, self.trace_cutoff)
+                           self.accumulating, self.trace_cutoff, share)
 
 
 class LearnParams(NamedTuple):
@@ -52,6 +56,7 @@ class LearnParams(NamedTuple):
     grlpr: bool
     accumulating: bool
     trace_cutoff: float
+    tiling_share: float  # the share of alpha each tiling steps by (1 when tabular)
 
 
 class Traces(NamedTuple):
@@ -160,8 +165,8 @@ def mark_trace(traces: Traces, row: int, code: int, action: int, accumulating: b
 
 @njit(cache=True)
 def apply_td(table: QTable, traces: Traces, delta: float, lp: LearnParams) -> None:
-    """Move every traced weight by alpha * delta * e (each GRLPR tiling by half of that)."""
-    step = lp.alpha * delta * (0.5 if lp.grlpr else 1.0)
+    """Move every traced weight by alpha * delta * e (each GRLPR tiling by its share of that)."""
+    step = lp.alpha * delta * lp.tiling_share
     for k in range(traces.length[0]):
         table.values[traces.row[k], traces.action[k]] += step * traces.value[k]
     if lp.grlpr:

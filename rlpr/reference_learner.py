@@ -181,7 +181,7 @@ def reference_learn(
     """Train ``episodes`` episodes of Watkins' Q(lambda) (S&B Fig. 7.14), updating ``table``."""
     robot = _Robot(world, params, rp, rng, buf)
     fixed = np.zeros((0, 3)) if starts is None else starts
-    share = 0.5 if lp.grlpr else 1.0  # GRLPR: each of the two tilings takes half the step
+    share = lp.tiling_share  # GRLPR: each of the two tilings takes its share of the step
     results = []
     for episode in range(episodes):
         # Initialise s, a

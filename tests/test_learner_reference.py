@@ -141,6 +141,15 @@ def test_learner_matches_reference_with_noise_and_full_traces() -> None:
     _compare(_setup(config, pretrain=100))
 
 
+def test_learner_matches_reference_with_each_tiling_stepping_by_alpha() -> None:
+    """GRLPR with grlpr_step 'each', merged lines and separate per-line holes."""
+    config = _config(True, False, "split", rho=10, merge_collinear=True, hole_count="per-line",
+                     hole_placement="separate")
+    config = config.model_copy(update={"learn": config.learn.model_copy(
+        update={"grlpr_step": "each"})})
+    _compare(_setup(config, pretrain=100))
+
+
 def test_learner_matches_reference_with_timeouts() -> None:
     """A short step limit: truncated episodes bootstrap from the last observation."""
     fast = _compare(_setup(_config(True, False, "eq1", step_limit=25), pretrain=50))
@@ -181,3 +190,9 @@ def test_greedy_action_breaks_ties_with_one_draw() -> None:
     assert rng.bit_generator.state == np.random.default_rng(0).bit_generator.state
     picks = {greedy_action([1.0, 0.0, 1.0], rng) for _ in range(50)}
     assert picks == {0, 2}
+
+
+def test_grlpr_step_sets_each_tilings_share_of_alpha() -> None:
+    assert LearnConfig(grlpr=True).kernel_params().tiling_share == 0.5
+    assert LearnConfig(grlpr=True, grlpr_step="each").kernel_params().tiling_share == 1.0
+    assert LearnConfig(grlpr=False, grlpr_step="split").kernel_params().tiling_share == 1.0
