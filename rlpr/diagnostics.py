@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rlpr.kernels import rlpr_code
-from rlpr.regions import Variant, bit_labels
+from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant, bit_labels
 from sim.config import SimConfig
 from sim.simulator import Simulator
 from sim.world import World
@@ -29,7 +29,7 @@ class Reliability:
 
 
 def psi_r_reliability(world: World, noisy: SimConfig, *, variant: Variant = "eq1",
-                      near_depth: float = 0.5, samples: int = 3000,
+                      near_depth: float = DEFAULT_NEAR_DEPTH, samples: int = 3000,
                       seed: int = 0) -> Reliability:
     """Compare psi_r under ``noisy`` with the noise-free psi_r at ``samples`` random poses."""
     clean = Simulator(world, noisy.model_copy(update={"rho": None, "prolongation": 0.0}), seed)

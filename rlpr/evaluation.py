@@ -38,7 +38,7 @@ from rlpr.episodes import ReprParams, sense_key
 from rlpr.policy import load_policy
 from rlpr.qlambda import greedy, q_values
 from rlpr.qtable import QTable, find, new_table
-from rlpr.regions import num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, num_bits
 from rlpr.transfer import RLPR_ONLY_KIND, load_transferred
 from sim.arrays import WorldArrays, world_arrays
 from sim.config import COLLISION, GOAL, RUNNING, STATUS_NAMES, TIMEOUT, SimConfig, SimParams
@@ -293,7 +293,7 @@ def _variant(meta: dict[str, Any], source: str) -> str:
 def near_depth_of(meta: dict[str, Any]) -> float:
     """The near-region depth the policy was trained with (default 0.5 m)."""
     train = meta.get("train_config") or {}
-    return float(meta.get("near_depth", train.get("near_depth", 0.5)))
+    return float(meta.get("near_depth", train.get("near_depth", DEFAULT_NEAR_DEPTH)))
 
 
 # --- running and summarising ------------------------------------------------------------------
@@ -361,7 +361,7 @@ def start_poses(world: World, sim: SimConfig, config: EvalConfig) -> np.ndarray:
 
 
 def evaluate(policy: LoadedPolicy, world: World, sim: SimConfig, config: EvalConfig,
-             near_depth: float = 0.5) -> Evaluation:
+             near_depth: float = DEFAULT_NEAR_DEPTH) -> Evaluation:
     """Run ``config.runs`` greedy runs of ``policy`` in ``world`` under ``sim``'s noise."""
     table = policy.table
     if table.keys.shape[1] != sim.num_rays + 1:

@@ -24,7 +24,7 @@ from rlpr.qlambda import (
     q_values,
 )
 from rlpr.qtable import EMPTY, QTable, ensure_room, find, find_or_insert, new_table
-from rlpr.regions import Variant, num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant, num_bits
 from sim.config import COLLISION, GOAL, RUNNING, TIMEOUT, SimConfig
 from sim.simulator import Simulator
 from sim.world import World
@@ -54,7 +54,7 @@ class LiveAgent:
     """A simulator and a Q(lambda) learner stepped together, one action per call."""
 
     def __init__(self, world: World, sim: SimConfig, learn: LearnConfig, *,
-                 variant: Variant = "eq1", near_depth: float = 0.5, seed: int = 0,
+                 variant: Variant = "eq1", near_depth: float = DEFAULT_NEAR_DEPTH, seed: int = 0,
                  table: QTable | None = None) -> None:
         self.sim = Simulator(world, sim, seed)
         self.learn = learn

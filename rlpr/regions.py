@@ -65,6 +65,11 @@ DESCRIPTIONS = {
 }  # fmt: skip
 
 
+DEFAULT_NEAR_DEPTH = 0.5
+"""[choice] How far R9..R13 reach beyond the robot's box by default, m (the default reading's;
+``rlpr/readings.py``)."""
+
+
 class RegionConfig(BaseModel):
     """Size of the RLPR regions (metres, robot frame)."""
 
@@ -78,7 +83,7 @@ class RegionConfig(BaseModel):
         "the Direction Relation Matrix is built on; the robot radius, m.",
     )
     near_depth: float = Field(
-        0.5,
+        DEFAULT_NEAR_DEPTH,
         gt=0,
         le=10,
         description="[choice] How far the near regions R9..R13 reach beyond the box, m. The "

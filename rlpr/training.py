@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from rlpr.episodes import ReprParams, greedy_episodes, learn_episodes, new_stats
 from rlpr.qlambda import LearnConfig, new_traces
 from rlpr.qtable import QTable, ensure_room, new_table
-from rlpr.regions import RegionConfig, Variant, num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, RegionConfig, Variant, num_bits
 from sim.arrays import world_arrays
 from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
 from sim.kernels.robot import random_start
@@ -36,7 +36,7 @@ class TrainConfig(BaseModel):
     test_every: int = Field(100, ge=1, description="[paper] Training episodes between test blocks.")
     seed: int = Field(0, ge=0, description="Seed of every Generator of the run.")
     variant: Variant = Field("eq1", description="[paper] RLPR variant: Eq. (1) or the split regions of Fig. 2(c).")
-    near_depth: float = Field(0.5, gt=0, le=5, description="[choice] Depth of the near regions R9..R13 beyond the robot's box, m.")
+    near_depth: float = Field(DEFAULT_NEAR_DEPTH, gt=0, le=5, description="[choice] Depth of the near regions R9..R13 beyond the robot's box, m.")
     sim: SimConfig = Field(default_factory=SimConfig)
     learn: LearnConfig = Field(default_factory=LearnConfig)
 

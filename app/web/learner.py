@@ -15,11 +15,11 @@ from rlpr.kernels import rlpr_code
 from rlpr.live import LiveAgent, StepInfo
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import EMPTY, QTable, find
-from rlpr.regions import Variant
+from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant
 from sim.config import RUNNING, SimConfig
 from sim.simulator import Observation
 
-NEAR_DEPTH = 0.5  # [choice] as in TrainConfig
+NEAR_DEPTH = DEFAULT_NEAR_DEPTH  # [choice] the default reading's, as in TrainConfig
 
 
 def copy_table(table: QTable) -> QTable:

@@ -22,6 +22,7 @@ from app.web.panels import bits_html, learning_markdown, legend_html, q_bars_htm
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
+from rlpr.regions import DEFAULT_NEAR_DEPTH
 from sim.config import SimConfig
 
 
@@ -156,7 +157,7 @@ class SessionView:
     def __init__(self, scene: viser.SceneApi, gui: viser.GuiApi, world: WorldView,
                  config: SimConfig, atomic: Callable[[], AbstractContextManager[None]],
                  flush: Callable[[], None] = lambda: None, *, variant: str = "eq1",
-                 near_depth: float = 0.5,
+                 near_depth: float = DEFAULT_NEAR_DEPTH,
                  on_world: Callable[[WorldView], None] | None = None) -> None:
         self.options = ViewOptions()
         self.world = WorldScene(scene, world, robot_radius=config.robot_radius)
