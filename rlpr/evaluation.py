@@ -330,6 +330,9 @@ class Evaluation:
         if self.config.mode == "goal":
             result["success_rate"] = float(np.mean(rec.status == GOAL))
         result["collision_rate"] = float(np.mean(rec.status == COLLISION))
+        total = float(distance.sum())  # every run ends at its first collision
+        result["collisions_per_100m"] = (
+            100.0 * float(np.count_nonzero(rec.status == COLLISION)) / total if total else 0.0)
         if self.config.mode == "goal":
             result["timeout_rate"] = float(np.mean(rec.status == TIMEOUT))
         result.update(

@@ -285,6 +285,88 @@ def floor_plan() -> Plan:
     )
 
 
+def door(x0: float, y0: float, x1: float, y1: float) -> Polygon:
+    """A door: a box through the 0.2 m of wall between a corridor and a room (overlapping both
+    by 0.1 m so that the floor is one polygon)."""
+    return box(x0, y0, x1, y1)
+
+
+OFFICE_LIKE = ("loop", "wing", "annex")
+"""The office-like transfer targets: plain buildings of the kind the paper transfers to
+(2 m corridors, L-corners, T-junctions, crossings, 2 m dead ends, rooms behind doors of at
+least 1.5 m). None reuses office's layout; none has floor's hard cases."""
+
+
+def loop_plan() -> Plan:
+    """A ring corridor with a T-junction to the goal, a crossing arm and two rooms."""
+    ring = [box(0, 0, 16, 2), box(0, 8, 16, 10), box(0, 2, 2, 8), box(14, 2, 16, 8)]
+    return Plan(
+        name="loop",
+        description="Office-like transfer target: a ring corridor (16 x 10 m, 2 m wide, four "
+        "L-corners) around a block; from its top a T-junction leads up a 2 m corridor to the "
+        "goal in its dead end (x 7..9, y 13.6..15); from its right side an arm leads to a "
+        "crossing with a corridor whose both ends are 2 m dead ends; a room below the ring "
+        "(1.6 m door) and one inside the block (1.8 m door). Landmark ids from 4000.",
+        pieces=[
+            *ring,
+            box(7, 10, 9, 15),  # T-junction up to the goal's dead end
+            box(16, 4, 24, 6),  # arm to the right
+            box(20, -1, 22, 11),  # crossing corridor, dead ends at both ends
+            box(3, -6, 11, -0.2), door(5, -0.3, 6.6, 0.1),  # room below the ring
+            box(4, 2.2, 9, 7.8), door(6, 7.7, 7.8, 8.1),  # room inside the block
+        ],
+        goal=box(7, 13.6, 9, 15),
+        no_starts=box(6, 12.5, 10, 16),
+        landmark_base=4000,
+    )
+
+
+def wing_plan() -> Plan:
+    """A main corridor with two T-junctions, a crossing, an L-corner and rooms."""
+    return Plan(
+        name="wing",
+        description="Office-like transfer target: a 20 m main corridor (y 4..6) with a "
+        "T-junction up to a dead end (x 3..5), a crossing with a corridor (x 9..11) that turns "
+        "right at an L-corner into an upper corridor ending in a dead end, and a T-junction "
+        "down to the goal in a 2 m dead end (x 15..17, y 0..1.4); a room at the main "
+        "corridor's left end (1.6 m door) and one beside it (1.6 m door). Landmark ids from "
+        "5000.",
+        pieces=[
+            box(0, 4, 20, 6),  # main corridor
+            box(3, 6, 5, 12),  # T-junction up, dead end
+            corridor([(10, 0), (10, 11), (18, 11)], 2.0),  # crossing, L-corner, dead end
+            box(15, 0, 17, 4),  # T-junction down to the goal
+            box(-6, 1, -0.2, 9), door(-0.3, 4.2, 0.1, 5.8),  # room at the left end
+            box(12, 6.2, 18, 9.8), door(13, 5.9, 14.6, 6.3),  # room beside the corridor
+        ],
+        goal=box(15, 0, 17, 1.4),
+        no_starts=box(14, -1, 18, 2.5),
+        landmark_base=5000,
+    )
+
+
+def annex_plan() -> Plan:
+    """An L-shaped building with a crossing, a T-junction, dead ends and two rooms."""
+    return Plan(
+        name="annex",
+        description="Office-like transfer target: an L-shaped corridor (x 1..3 up to y 15, "
+        "then right to x 16) crossed at y 7..9 by a corridor from a 2 m dead end on the left to "
+        "a T-junction at x 9..11, whose stem runs up into the L's top corridor; the top "
+        "corridor's right end is the goal's dead end (x 14.6..16, y 13..15); two rooms behind "
+        "1.5 m and 1.7 m doors. Landmark ids from 6000.",
+        pieces=[
+            corridor([(2, 0), (2, 14), (16, 14)], 2.0),  # the L
+            box(-4, 7, 11, 9),  # crossing the L's leg, left end a dead end
+            box(9, 1, 11, 13),  # T-junction stem: from a dead end below up to the top corridor
+            box(4, 9.2, 8, 12.8), door(5, 8.9, 6.5, 9.3),  # room between the corridors
+            box(11.2, 2, 17, 8), door(10.9, 4, 11.3, 5.7),  # room right of the stem
+        ],
+        goal=box(14.6, 13, 16, 15),
+        no_starts=box(13.5, 12, 17, 16),
+        landmark_base=6000,
+    )
+
+
 def plans() -> list[Plan]:
     """Every shipped world's plan."""
     scaled_text = (
@@ -302,6 +384,9 @@ def plans() -> list[Plan]:
         office_angled_plan(),
         office_plan(name="office-nolandmarks", description=nolandmarks_text, landmark_base=None),
         floor_plan(),
+        loop_plan(),
+        wing_plan(),
+        annex_plan(),
     ]
 
 

@@ -13,9 +13,10 @@ from sim.arrays import world_arrays
 from sim.loading import WORLDS_DIR, list_worlds, load_world
 from sim.validate import reachability, validate_world, wall_lines
 from sim.world import World
-from sim.worldgen import TEST_START_CLEARANCE, generated_files
+from sim.worldgen import OFFICE_LIKE, START_INSET, TEST_START_CLEARANCE, generated_files
 
-SHIPPED = ["floor", "office", "office-angled", "office-nolandmarks", "office-scaled"]
+SHIPPED = ["annex", "floor", "loop", "office", "office-angled", "office-nolandmarks",
+           "office-scaled", "wing"]
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "worlds"
 
 
@@ -104,7 +105,7 @@ def test_office_is_the_paper_plan() -> None:
 
 def test_transfer_worlds_share_no_landmark_with_office() -> None:
     office_ids = {w.landmark for w in load_world("office").walls}
-    for name in ("office-scaled", "office-angled", "floor"):
+    for name in ("office-scaled", "office-angled", "floor", *OFFICE_LIKE):
         assert office_ids.isdisjoint({w.landmark for w in load_world(name).walls}), name
 
 
@@ -142,3 +143,21 @@ def test_floor_has_a_loop_rooms_and_hard_cases() -> None:
         inside = shapely.LineString([(x + 1e-3, y), (x + 1.2 - 1e-3, y)])
         across = shapely.LineString([(x - 1e-3, y), (x + 1.2 + 1e-3, y)])
         assert inside.distance(walls) > 0.0 and across.distance(walls) == 0.0
+
+
+@pytest.mark.parametrize("name", OFFICE_LIKE)
+def test_office_like_targets_are_plain_buildings(name: str) -> None:
+    """Unknown to office, every passage at least 1.5 m wide (no hard case of Section 5.3)."""
+    world = load_world(name)
+    ids = {w.landmark for w in world.walls}
+    for other in ("office", *[n for n in OFFICE_LIKE if n != name]):
+        assert ids.isdisjoint({w.landmark for w in load_world(other).walls}), other
+    # the start area (the floor shrunk by START_INSET) stays one piece when shrunk further by
+    # what a 1.5 m passage leaves: every door and corridor is at least 1.5 m wide
+    starts = shapely.union_all([shapely.Polygon(r) for r in world.start_regions])
+    narrow = starts.buffer(-(0.75 - START_INSET) + 1e-3, join_style="mitre")
+    assert narrow.geom_type == "Polygon", f"{name} has a passage narrower than 1.5 m"
+    goal = shapely.Polygon(world.goal)
+    walls = shapely.union_all(wall_lines(world))
+    assert walls.intersection(goal.exterior).length > 0.6 * goal.exterior.length  # a dead end
+    assert len(world.walls) >= 40
