@@ -57,7 +57,7 @@ def job_key(kind: str, config: dict[str, Any], seed: int) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-FOLDERS = {"train": "runs", "eval": "evals"}
+FOLDERS = {"train": "runs", "eval": "evals", "cal": "jobs"}
 
 
 def job_dir(out: str | Path, kind: str, key: str) -> Path:

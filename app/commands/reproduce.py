@@ -12,7 +12,7 @@ from typing import Any
 from app.errors import UserError
 
 CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office", "conf",
-           "transfer-init", "all")
+           "transfer-init", "all", "calibration")
 
 
 def register(subparsers: Any) -> None:
@@ -26,7 +26,9 @@ def register(subparsers: Any) -> None:
         "paper's. Rerunning with the same DIR resumes: finished runs are not redone. See "
         "docs/reproduce.md.",
     )
-    p.add_argument("experiment", choices=CHOICES, help="which experiment (all: every one)")
+    p.add_argument("experiment", choices=CHOICES,
+                   help="which experiment (all: every one of the paper's; calibration: the "
+                   "study that chose the default reading, docs/results/calibration/PROTOCOL.md)")
     p.add_argument("--seeds", type=int, metavar="N",
                    help="seeds 0..N-1 per run (default 5; with --quick 2)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
@@ -65,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     from rlpr.sweep import SweepError, open_executor, run_sweep
 
     _check(args)
+    if args.experiment == "calibration":
+        return _calibration(args)
     scale = QUICK if args.quick else FULL
     seeds = list(range(args.seeds if args.seeds is not None else (2 if args.quick else 5)))
     names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
@@ -111,4 +115,31 @@ def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
     cores = workers or os.cpu_count() or 1
     print(f"{len(todo)} of {len(jobs)} job(s) to run; estimated {cost:.0f} core-seconds, "
           f"about {cost / cores / 60:.1f} min on {cores} worker(s)", file=sys.stdout)
+    return 0
+
+
+def _calibration(args: argparse.Namespace) -> int:
+    from rlpr.experiments.calibration.design import screen_design
+    from rlpr.experiments.calibration.study import FULL, QUICK, run_study, rung_jobs
+    from rlpr.sweep import SweepError, open_executor
+
+    scale = QUICK if args.quick else FULL
+    if args.seeds is not None:
+        raise UserError("--seeds: the calibration's seeds are fixed by its protocol")
+    out: Path = args.out
+    if args.dry_run:  # the screen's jobs; later rungs depend on its results
+        return _dry_run(rung_jobs(screen_design(scale.design), scale.rungs[0], scale), out,
+                        args.workers)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    try:
+        with open_executor(args.workers, args.dask) as executor:
+            study = run_study(out, executor, scale, progress=not args.quiet)
+    except SweepError as error:
+        raise UserError(f"{error}\nfinished jobs are kept in {out}; rerun to retry") from None
+    except OSError as error:
+        raise UserError(f"--dask {args.dask}: {error}" if args.dask else str(error)) from None
+    winner = study.winner.name if study.winner else "none"
+    print(f"calibration ({scale.name}): winner {winner}; {study.core_seconds / 3600:.2f} "
+          f"core-hours in all; {time.perf_counter() - start:.1f} s now; wrote {out / 'study.json'}")
     return 0

@@ -1,0 +1,1 @@
+"""The calibration study that chooses the default reading (docs/results/calibration/)."""
