@@ -13,7 +13,8 @@ from collections.abc import Sequence
 
 from app.errors import UserError
 
-COMMAND_MODULES = ("world", "demo", "bench", "train", "evaluate", "transfer", "serve", "reproduce")
+COMMAND_MODULES = ("world", "demo", "bench", "train", "evaluate", "transfer", "serve", "reproduce",
+                   "readings")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -20,13 +20,15 @@ another.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from rlpr.qlambda import LearnConfig
 from rlpr.regions import DEFAULT_NEAR_DEPTH
 from sim.config import SimConfig
+
+if TYPE_CHECKING:  # rlpr.qlambda pulls in numba: the CLI lists readings without it
+    from rlpr.qlambda import LearnConfig
 
 RayFan = Literal["front", "circle"]
 FRONT_FAN = tuple(math.radians(a) for a in (-90, -60, -30, 0, 30, 60, 90))
@@ -67,7 +69,7 @@ class Reading(BaseModel):
     noise_redraw: Literal["step", "episode"] = Field(_sim("noise_redraw"), description="[choice] Holes drawn every observation or once per episode.")
     step_limit: int = Field(_sim("step_limit"), ge=200, le=1000, description="[choice] Steps after which an episode ends ('a certain number of actions').")
     reward_collision: float = Field(_sim("reward_collision"), ge=-5, le=-0.25, description="[choice] Reward for touching a wall; the goal's is +1 (only the ratio matters).")
-    grlpr_step: Literal["split", "each"] = Field(LearnConfig.model_fields["grlpr_step"].default, description="[choice] GRLPR's two tilings step by alpha / 2 each, or by alpha each.")
+    grlpr_step: Literal["split", "each"] = Field("split", description="[choice] GRLPR's two tilings step by alpha / 2 each, or by alpha each.")
     transfer_source_rho: int | None = Field(None, ge=0, le=20, description="[choice] Line noise the tabular source of the Eq. (5) transfer (Fig. 8) is trained with; None: perfect lines.")
 
     # --- the configs this reading gives ---------------------------------------------------
@@ -90,6 +92,8 @@ class Reading(BaseModel):
 
     def learn(self, **overrides: Any) -> LearnConfig:
         """The learner under this reading (the paper's epsilon, alpha, gamma, lambda)."""
+        from rlpr.qlambda import LearnConfig
+
         return LearnConfig.model_validate({"grlpr_step": self.grlpr_step, **overrides})
 
     def changes(self, base: Reading | None = None) -> dict[str, Any]:
@@ -139,3 +143,16 @@ def reading_of(sim: SimConfig, near_depth: float, learn: LearnConfig,
         step_limit=sim.step_limit, reward_collision=sim.reward_collision,
         grlpr_step=learn.grlpr_step, transfer_source_rho=transfer_source_rho,
     )
+
+
+def reading_name(sim: SimConfig, near_depth: float, learn: LearnConfig) -> str | None:
+    """The name of the reading these configs follow (whatever the source noise), or None when
+    they follow none of the named ones."""
+    try:
+        found = reading_of(sim, near_depth, learn).model_dump(exclude={"transfer_source_rho"})
+    except ValueError:
+        return None
+    for name, reading in READINGS.items():
+        if reading.model_dump(exclude={"transfer_source_rho"}) == found:
+            return name
+    return None

@@ -28,9 +28,12 @@ CURVE_FIELDS = [f.name for f in fields(TestBlock)]
 
 
 def policy_meta(state: TrainState) -> dict[str, Any]:
+    from rlpr.readings import reading_name
+
     c = state.config
     return {
         "world": state.world.name,
+        "reading": reading_name(c.sim, c.near_depth, c.learn),
         "variant": c.variant,
         "grlpr": c.learn.grlpr,
         "num_actions": c.sim.num_actions,

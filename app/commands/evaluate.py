@@ -9,6 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from app.commands.readings import add_reading_argument, reading_arg
 from app.commands.train import add_world_and_noise_arguments, load_world_arg, sim_config_from_args
 from app.errors import UserError, first_line
 
@@ -25,6 +26,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--policy", type=Path, required=True, metavar="FILE", help="policy file")
     add_world_and_noise_arguments(p)
+    add_reading_argument(p, "simulate the robot, its sensors and their noise model under this "
+                         "reading instead of the one the policy was trained under (default: "
+                         "the policy's own; its RLPR regions always stay the policy's)")
     p.add_argument("--mode", choices=["goal", "wander"], default="goal",
                    help="goal-directed episodes or goal-free wandering (default goal)")
     p.add_argument("--runs", type=int, default=32, metavar="N", help="number of runs (default 32)")
@@ -55,13 +59,15 @@ def _eval_config(args: argparse.Namespace) -> Any:
 
 
 def _sim_config(args: argparse.Namespace, meta: dict[str, Any], num_actions: int) -> Any:
-    """The policy's training simulator with this command line's noise settings."""
+    """The policy's training simulator (or ``--reading``'s) with this command line's noise."""
     from sim.config import SimConfig
 
     noise = sim_config_from_args(args)  # validates --rho, --prolong, --sigma
     if args.escape_actions and num_actions != 5:
         raise UserError(f"--escape-actions: the policy has {num_actions} actions, not 5")
     train_sim = (meta.get("train_config") or {}).get("sim") or {}
+    if args.reading is not None:
+        train_sim = reading_arg(args.reading).sim().model_dump()
     try:
         return SimConfig.model_validate({**train_sim, "rho": noise.rho, "sigma": noise.sigma,
                                          "prolongation": noise.prolongation,
@@ -69,6 +75,20 @@ def _sim_config(args: argparse.Namespace, meta: dict[str, Any], num_actions: int
     except ValidationError as error:
         raise UserError(f"{args.policy}: meta 'train_config.sim' is not a valid simulator "
                         f"configuration ({first_line(error)})") from None
+
+
+def _reading_of(sim: Any, meta: dict[str, Any]) -> str | None:
+    """The named reading the evaluation's simulator and the policy's regions follow (None:
+    none of them)."""
+    from rlpr.evaluation import near_depth_of
+    from rlpr.qlambda import LearnConfig
+    from rlpr.readings import reading_name
+
+    try:
+        learn = LearnConfig.model_validate((meta.get("train_config") or {}).get("learn") or {})
+    except ValidationError:
+        return None
+    return reading_name(sim, near_depth_of(meta), learn)
 
 
 def _check_output(path: Path | None) -> None:
@@ -98,9 +118,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{args.policy} in {world.name}: {first_line(error)}") from None
     result: dict[str, Any] = {
         "policy": str(args.policy), "kind": policy.kind, "variant": policy.variant,
-        "world": world.name, "rho": sim.rho, "prolongation": sim.prolongation,
-        "sigma": sim.sigma, "steps": config.max_steps, "starts": config.start_kind,
-        "seed": config.seed, **evaluation.summary(),
+        "world": world.name, "reading": _reading_of(sim, meta), "rho": sim.rho,
+        "prolongation": sim.prolongation, "sigma": sim.sigma, "steps": config.max_steps,
+        "starts": config.start_kind, "seed": config.seed, **evaluation.summary(),
     }
     if args.trajectories is not None:
         result["trajectories_json"] = _write_trajectories(args.trajectories, evaluation, world,

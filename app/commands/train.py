@@ -10,6 +10,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError
 
 
@@ -22,6 +23,8 @@ def register(subparsers: Any) -> None:
         "DIR/policy.npz, DIR/config.json, DIR/curves.csv and DIR/curves.png.",
     )
     add_world_and_noise_arguments(p)
+    add_reading_argument(p, "the reading of the paper's unstated numbers to train under "
+                         "(default: the default reading)")
     p.add_argument("--episodes", type=int, default=40_000, help="training episodes (default 40000)")
     p.add_argument("--grlpr", action="store_true", help="GRLPR tile coding over the landmarks")
     p.add_argument("--variant", choices=["eq1", "split"], default="eq1",
@@ -74,12 +77,13 @@ def load_world_arg(name: str, data_dir: Path | None = None):
         raise UserError(str(error) or f"cannot load world {name!r}") from None
 
 
-def sim_config_from_args(args: argparse.Namespace):
-    from sim.config import SimConfig
-
+def sim_config_from_args(args: argparse.Namespace, reading: Any = None):
+    """The simulator of ``reading`` (default: the default reading) with the command line's
+    noise settings."""
+    reading = reading or reading_arg(None)
     try:
-        return SimConfig(rho=args.rho, prolongation=args.prolong, sigma=args.sigma,
-                         escape_actions=args.escape_actions)
+        return reading.sim(rho=args.rho, prolongation=args.prolong, sigma=args.sigma,
+                           escape_actions=args.escape_actions)
     except ValidationError as error:
         raise UserError(_first_problem(error)) from None
 
@@ -92,16 +96,16 @@ def _first_problem(error: ValidationError) -> str:
 
 
 def _train_config(args: argparse.Namespace):
-    from rlpr.qlambda import LearnConfig
     from rlpr.training import TrainConfig
 
+    reading = reading_arg(args.reading)
     learn = {k: v for k, v in (("epsilon", args.epsilon), ("alpha", args.alpha),
                                ("gamma", args.gamma), ("lam", args.lam)) if v is not None}
     try:
         return TrainConfig(
             episodes=args.episodes, seed=args.seed, variant=args.variant,
-            sim=sim_config_from_args(args),
-            learn=LearnConfig(grlpr=args.grlpr, accumulating=args.accumulating, **learn),
+            near_depth=reading.near_depth, sim=sim_config_from_args(args, reading),
+            learn=reading.learn(grlpr=args.grlpr, accumulating=args.accumulating, **learn),
         )
     except ValidationError as error:
         raise UserError("--" + _first_problem(error).lstrip("-")) from None

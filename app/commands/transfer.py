@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError
 
 METHODS = {"vote": "Eq. (5)", "weighted": "Eq. (2)"}
@@ -27,6 +28,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--method", choices=sorted(METHODS), default="vote",
                    help="vote: Eq. (5); weighted: Eq. (2) (default vote)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    add_reading_argument(p, "the reading the transferred policy is to drive under (recorded "
+                         "in its file: 'rlpr-lab evaluate' simulates with it; default: the "
+                         "source policy's own)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.set_defaults(run=run)
 
@@ -94,7 +98,20 @@ def _meta(args: argparse.Namespace, source: Any, conf: float) -> dict[str, Any]:
         "num_rays": source.num_rays, "near_depth": near_depth_of(src),
         "source_grlpr": source.grlpr, "observations": source.table.num_rows,
     }
-    for key in ("world", "episodes", "train_config"):
+    for key in ("world", "episodes", "train_config", "reading"):
         if key in src:
-            meta[f"source_{key}" if key != "train_config" else key] = src[key]
+            meta[f"source_{key}" if key not in ("train_config", "reading") else key] = src[key]
+    if args.reading is not None:
+        meta["reading"] = args.reading
+        meta["train_config"] = _under_reading(meta.get("train_config") or {},
+                                              reading_arg(args.reading),
+                                              source.table.values.shape[1] == 5)
     return meta
+
+
+def _under_reading(train: dict[str, Any], reading: Any, escape: bool) -> dict[str, Any]:
+    """``train`` (the source's TrainConfig dump) with its simulator replaced by ``reading``'s;
+    the source's training noise (rho, sigma, prolongation) and actions are kept."""
+    sim = train.get("sim") or {}
+    noise = {k: sim[k] for k in ("rho", "sigma", "prolongation") if k in sim}
+    return {**train, "sim": reading.sim(**noise, escape_actions=escape).model_dump(mode="json")}
