@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from pathlib import Path
 
 import pytest
 
+from rlpr.experiments.calibration.atlas import write_atlas
 from rlpr.experiments.calibration.design import (
     BASE,
     OAT_LEVELS,
@@ -124,3 +126,11 @@ def test_the_quick_study_runs_ranks_records_and_resumes(tmp_path: Path) -> None:
     again = run_study(tmp_path, None, QUICK, runner=lambda jobs: ran.append(len(jobs)))
     assert again.winner == study.winner  # resumed from done.json: every job was there
     assert record == json.loads((tmp_path / "study.json").read_text())
+    files = write_atlas(tmp_path, tmp_path / "atlas", QUICK)
+    with open(tmp_path / "atlas" / "atlas.csv", newline="") as f:
+        atlas = list(csv.DictReader(f))
+    reached = [(r["name"], rung["name"]) for rung in record["rungs"] for r in rung["ranking"]]
+    assert sorted((r["reading"], r["rung"]) for r in atlas) == sorted(reached)
+    for row in atlas:  # every figure of every reading: nothing dropped
+        assert row["fig5_success_rho20"] != "" and row["eq5_loop_rho10_collision_rate"] != ""
+    assert {p.name for p in files} >= {"sensitivity.png", "halving.png", "jobs.csv"}

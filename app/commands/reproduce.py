@@ -119,6 +119,7 @@ def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
 
 
 def _calibration(args: argparse.Namespace) -> int:
+    from rlpr.experiments.calibration.atlas import write_atlas
     from rlpr.experiments.calibration.design import screen_design
     from rlpr.experiments.calibration.study import FULL, QUICK, run_study, rung_jobs
     from rlpr.sweep import SweepError, open_executor
@@ -139,7 +140,9 @@ def _calibration(args: argparse.Namespace) -> int:
         raise UserError(f"{error}\nfinished jobs are kept in {out}; rerun to retry") from None
     except OSError as error:
         raise UserError(f"--dask {args.dask}: {error}" if args.dask else str(error)) from None
+    files = write_atlas(out, out, scale)
     winner = study.winner.name if study.winner else "none"
     print(f"calibration ({scale.name}): winner {winner}; {study.core_seconds / 3600:.2f} "
-          f"core-hours in all; {time.perf_counter() - start:.1f} s now; wrote {out / 'study.json'}")
+          f"core-hours in all; {time.perf_counter() - start:.1f} s now; wrote "
+          f"{out / 'study.json'} and the atlas ({len(files)} files)")
     return 0
