@@ -18,6 +18,7 @@ from rlpr.experiments.calibration.design import (
     screen_design,
 )
 from rlpr.experiments.calibration.study import QUICK, Claims, run_study
+from rlpr.experiments.sweep import open_executor
 from rlpr.readings import (
     DEFAULT_READING,
     FIRST_GUESS,
@@ -26,7 +27,6 @@ from rlpr.readings import (
     reading_names,
     reading_of,
 )
-from rlpr.sweep import open_executor
 from rlpr.training import TrainConfig
 from sim.config import SimConfig
 

@@ -10,17 +10,10 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.experiments import (
-    EXPERIMENTS,
-    FULL,
-    QUICK,
-    Stat,
-    checkpoint_episodes,
-    jobs_for,
-    plans,
-    smooth,
-)
-from rlpr.sweep import job_key
+from rlpr.experiments import EXPERIMENTS, FULL, QUICK, jobs_for, plans
+from rlpr.experiments.data import Stat, smooth
+from rlpr.experiments.jobs import checkpoint_episodes
+from rlpr.experiments.sweep import job_key
 
 
 def _key(experiment: str, label: str, seed: int = 0) -> str:

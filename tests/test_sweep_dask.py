@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from rlpr.experiments import QUICK, jobs_for, plans
-from rlpr.sweep import Job, SweepError, job_dir, open_executor, run_sweep, train_job
+from rlpr.experiments.jobs import train_job
+from rlpr.experiments.sweep import Job, SweepError, job_dir, open_executor, run_sweep
 
 TINY = replace(QUICK, name="tiny", episodes=300, checkpoints=3, conf_every=100, eval_runs=3,
                eval_steps=60)

@@ -11,23 +11,14 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.experiments import (
-    FULL,
-    INITIALISED,
-    QUICK,
-    SCRATCH,
-    TRANSFER_SOURCE,
-    Scale,
-    Series,
-    jobs_for,
-    plans,
-    series_config,
-    series_key,
-)
+from rlpr.experiments import FULL, QUICK, Scale, jobs_for, plans
+from rlpr.experiments.jobs import RunConfig, initialise_from_run, train_job
+from rlpr.experiments.plans import Series, series_config, series_key
+from rlpr.experiments.sweep import job_dir, job_key
+from rlpr.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURCE
 from rlpr.policy import Policy, load_policy
 from rlpr.qtable import find_or_insert
 from rlpr.runs import read_curves
-from rlpr.sweep import RunConfig, initialise_from_run, job_dir, job_key, train_job
 from rlpr.training import TrainConfig, new_state
 from rlpr.transfer import load_transferred, vote_transfer
 from sim.loading import load_world

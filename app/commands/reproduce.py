@@ -62,9 +62,17 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rlpr.experiments import EXPERIMENTS, FULL, QUICK, jobs_for, plans
-    from rlpr.report import write_report
-    from rlpr.sweep import SweepError, open_executor, run_sweep
+    from rlpr.experiments import (
+        EXPERIMENTS,
+        FULL,
+        QUICK,
+        SweepError,
+        jobs_for,
+        open_executor,
+        plans,
+        run_sweep,
+        write_report,
+    )
 
     _check(args)
     if args.experiment == "calibration":
@@ -106,7 +114,7 @@ def _argv(args: argparse.Namespace) -> list[str]:
 def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
     import os
 
-    from rlpr.sweep import read_done
+    from rlpr.experiments import read_done
 
     todo = [j for j in jobs if read_done(out, j.kind, j.key) is None]
     for job in todo:
@@ -119,9 +127,9 @@ def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
 
 
 def _calibration(args: argparse.Namespace) -> int:
+    from rlpr.experiments import SweepError, open_executor
     from rlpr.experiments.calibration.design import screen_design
     from rlpr.experiments.calibration.study import FULL, QUICK, run_study, rung_jobs
-    from rlpr.sweep import SweepError, open_executor
 
     scale = QUICK if args.quick else FULL
     if args.seeds is not None:

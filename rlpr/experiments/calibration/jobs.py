@@ -18,17 +18,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from rlpr.experiments.jobs import conf_row, write_conf
+from rlpr.experiments.sweep import JobError, finish_job, job_dir, job_key, read_done, write_json
 from rlpr.readings import Reading
-from rlpr.sweep import (
-    JobError,
-    conf_row,
-    finish_job,
-    job_dir,
-    job_key,
-    read_done,
-    write_conf,
-    write_json,
-)
 
 KIND = "cal"
 SOURCE_WORLD = "office"  # [paper] every source is trained in the world of Fig. 1
@@ -125,7 +117,7 @@ def _run(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
 
 
 def _read_conf_upto(folder: Path, episodes: int) -> list[dict[str, Any]]:
-    from rlpr.sweep import read_conf
+    from rlpr.experiments.jobs import read_conf
 
     return [r for r in read_conf(folder / "conf.csv") if r["episode"] <= episodes]
 

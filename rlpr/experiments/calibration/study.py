@@ -33,7 +33,7 @@ from rlpr.experiments.calibration.design import (
     screen_design,
 )
 from rlpr.experiments.calibration.jobs import KIND, CalibrationRun, calibration_job
-from rlpr.sweep import Job, job_key, read_done, run_sweep, write_json
+from rlpr.experiments.sweep import Job, job_key, read_done, run_sweep, write_json
 
 TARGET_SUCCESS = 0.95  # [paper] "up to rho = 20 a success rate of 95 % in tests"
 TARGET_COLLISIONS = 0.02  # "the agent navigates collision-free": at most 2 % of 1,000-step runs
