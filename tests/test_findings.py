@@ -48,6 +48,7 @@ def test_the_fig8_cause_quotes_the_source_world_only_when_measured() -> None:
 def test_no_data_share_is_zero_when_every_code_has_data() -> None:
     everything = np.ones((1 << 13, 3), bool)
     assert measured.no_data_share(everything, "office", SimConfig(), split=True,
-                                  samples=50) == 0.0
+                                  near_depth=0.5, samples=50) == 0.0
     nothing = np.zeros((1 << 13, 3), bool)
-    assert measured.no_data_share(nothing, "office", SimConfig(), split=True, samples=50) == 1.0
+    assert measured.no_data_share(nothing, "office", SimConfig(), split=True, near_depth=0.5,
+                                  samples=50) == 1.0

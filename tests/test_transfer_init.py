@@ -12,14 +12,15 @@ import pytest
 
 from app.cli import main
 from rlpr.experiments import FULL, QUICK, Scale, jobs_for, plans
-from rlpr.experiments.jobs import RunConfig, initialise_from_run, train_job
+from rlpr.experiments.configs import RunConfig
+from rlpr.experiments.jobs import initialise_from_run, train_job
 from rlpr.experiments.plans import Series, series_config, series_key
 from rlpr.experiments.sweep import job_dir, job_key
 from rlpr.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURCE
 from rlpr.policy import Policy, load_policy
 from rlpr.qtable import find_or_insert
 from rlpr.runs import read_curves
-from rlpr.training import TrainConfig, new_state
+from rlpr.training import new_state
 from rlpr.transfer import load_transferred, vote_transfer
 from sim.loading import load_world
 
@@ -99,8 +100,7 @@ def test_initialised_run_starts_unseen_rows_at_q_prime(tmp_path: Path) -> None:
     np.testing.assert_array_equal(saved.q, expected.q)
     assert meta["source"] == source_key
     # a fresh state of the run: table.init is Q', and a new row starts at Q'(o', a)
-    train = TrainConfig.model_validate({**config.train, "seed": 0})
-    state = new_state(train, load_world("floor"))
+    state = new_state(config.train_config(0), load_world("floor"))
     assert not state.table.init.any()
     initialise_from_run(state, str(tmp_path), source_key, tmp_path / "probe", resumed=False)
     np.testing.assert_array_equal(state.table.init, expected.q)
@@ -144,7 +144,7 @@ def test_reproduce_transfer_init_quick(tmp_path: Path,
                  "--workers", "1", "--quiet"]) == 0
     assert capsys.readouterr().out.startswith("3 job(s) run, 0 reused")
     for suffix in (".png", ".svg"):
-        path = out / "transfer-init" / f"transfer-init-curves{suffix}"
+        path = out / "first-guess" / "transfer-init" / f"transfer-init-curves{suffix}"
         assert path.is_file() and path.stat().st_size > 1000, path
     report = (out / "REPORT.md").read_text()
     rows = [line for line in report.splitlines() if line.startswith("| transfer-init |")]
@@ -155,7 +155,7 @@ def test_reproduce_transfer_init_quick(tmp_path: Path,
     assert "a good general navigation behaviour from scratch" in claim
     assert claim.endswith("| matches |") or claim.endswith("| differs |")
     assert "600 goal-directed episodes in `floor`" in report
-    with open(out / "transfer-init" / "transfer-init.csv", newline="") as f:
+    with open(out / "first-guess" / "transfer-init" / "transfer-init.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert [r["condition"] for r in table] == [SCRATCH, INITIALISED]
     assert table[1]["init_from"] and not table[0]["init_from"]

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from app.errors import UserError
+from rlpr.readings import DEFAULT_READING, get_reading, reading_names
 
 CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office", "conf",
            "transfer-init", "all", "calibration")
@@ -32,6 +33,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seeds", type=int, metavar="N",
                    help="seeds 0..N-1 per run (default 5; with --quick 2)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--reading", action="append", metavar="NAME",
+                   help="which reading of the numbers the paper does not state to run "
+                   f"(repeatable: one column of REPORT.md each, the first decides the status "
+                   f"and the causes; one of {', '.join(reading_names())}; default "
+                   f"{DEFAULT_READING})")
     p.add_argument("--quick", action="store_true",
                    help="smoke scale: 2,000 episodes per run (transfer-init: 600 in floor), "
                    "short evaluations (same code)")
@@ -59,6 +65,16 @@ def _check(args: argparse.Namespace) -> None:
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {out} exists and is not a folder")
+    for name in args.reading or []:
+        try:
+            get_reading(name)
+        except ValueError as error:
+            raise UserError(f"--reading: {error}") from None
+
+
+def _readings(args: argparse.Namespace) -> list[str]:
+    """The readings to run, in the order given (the first decides the status), no repeats."""
+    return list(dict.fromkeys(args.reading or [DEFAULT_READING]))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -80,8 +96,9 @@ def run(args: argparse.Namespace) -> int:
     scale = QUICK if args.quick else FULL
     seeds = list(range(args.seeds if args.seeds is not None else (2 if args.quick else 5)))
     names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
-    every = plans(scale)
-    jobs = jobs_for([every[n] for n in names], scale, seeds)
+    readings = _readings(args)
+    selected = [plans(scale, reading)[n] for reading in readings for n in names]
+    jobs = jobs_for(selected, scale, seeds)
     out: Path = args.out
     if args.dry_run:
         return _dry_run(jobs, out, args.workers)
@@ -92,11 +109,11 @@ def run(args: argparse.Namespace) -> int:
         with open_executor(args.workers, args.dask) as executor:
             sweep = run_sweep(jobs, out, executor, progress=not args.quiet)
     except SweepError as error:
-        write_report(out, scale, seeds, command, error.result)
+        write_report(out, scale, seeds, readings, command, error.result)
         raise UserError(f"{error}\nfinished runs are kept in {out}; rerun to retry") from None
     except OSError as error:  # e.g. the Dask scheduler cannot be reached
         raise UserError(f"--dask {args.dask}: {error}" if args.dask else str(error)) from None
-    report = write_report(out, scale, seeds, command, sweep)
+    report = write_report(out, scale, seeds, readings, command, sweep)
     print(f"{len(sweep.ran)} job(s) run, {len(sweep.skipped)} reused, "
           f"{time.perf_counter() - start:.1f} s; wrote {report}")
     return 0
@@ -106,6 +123,8 @@ def _argv(args: argparse.Namespace) -> list[str]:
     argv = [args.experiment, "--out", str(args.out)]
     if args.seeds is not None:
         argv += ["--seeds", str(args.seeds)]
+    for reading in args.reading or []:
+        argv += ["--reading", reading]
     if args.quick:
         argv.append("--quick")
     return argv
@@ -134,6 +153,8 @@ def _calibration(args: argparse.Namespace) -> int:
     scale = QUICK if args.quick else FULL
     if args.seeds is not None:
         raise UserError("--seeds: the calibration's seeds are fixed by its protocol")
+    if args.reading:
+        raise UserError("--reading: the calibration chooses among readings by its protocol")
     out: Path = args.out
     if args.dry_run:  # the screen's jobs; later rungs depend on its results
         return _dry_run(rung_jobs(screen_design(scale.design), scale.rungs[0], scale), out,

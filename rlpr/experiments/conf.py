@@ -10,15 +10,14 @@ import numpy as np
 from rlpr.experiments.claims import Claim, status
 from rlpr.experiments.data import RunData, Stat, last_conf, series_runs
 from rlpr.experiments.figures import band, pyplot, save_both
-from rlpr.experiments.plans import Experiment, Plan, Scale, Series, run_config
+from rlpr.experiments.plans import Experiment, Plan, Scale, Series, Setup
 
 PAPER_CONF = {"perfect lines": 0.434, "rho = 10": 0.232}
 
 
-def conf_plan(scale: Scale) -> Plan:
+def conf_plan(setup: Setup) -> Plan:
     return Plan("conf", "Conf(pi') of the Eq. (5) transfer during training (tabular)", (
-        Series("perfect lines", run_config(scale, variant="split", grlpr=False)),
-        Series("rho = 10", run_config(scale, variant="split", grlpr=False, rho=10))),
+        Series("perfect lines", setup.tabular()), Series("rho = 10", setup.tabular(rho=10))),
         curves=False)
 
 

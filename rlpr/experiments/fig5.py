@@ -11,25 +11,24 @@ from pathlib import Path
 
 from rlpr.experiments.claims import Claim, monotone, status
 from rlpr.experiments.data import final, mean_over_training, series_runs
-from rlpr.experiments.plans import Experiment, Plan, Scale, Series, run_config
+from rlpr.experiments.plans import Experiment, Plan, Scale, Series, Setup
 
 PAPER_SUCCESS = "95 % (reached up to rho = 20)"
 
 
-def fig5_plan(scale: Scale) -> Plan:
+def fig5_plan(setup: Setup) -> Plan:
     return Plan("fig5", "Fig. 5 (top): learning with line detection noise rho", (
-        Series("perfect lines", run_config(scale)), Series("rho = 1", run_config(scale, rho=1)),
-        Series("rho = 10", run_config(scale, rho=10)),
-        Series("rho = 20", run_config(scale, rho=20))))
+        Series("perfect lines", setup.run()), Series("rho = 1", setup.run(rho=1)),
+        Series("rho = 10", setup.run(rho=10)), Series("rho = 20", setup.run(rho=20))))
 
 
-def prolong_plan(scale: Scale) -> Plan:
+def prolong_plan(setup: Setup) -> Plan:
     return Plan("fig5-prolong", "Fig. 5 (bottom): prolongation at rho = 20", (
-        Series("rho = 20", run_config(scale, rho=20)),
-        Series("rho = 20, prolongation 5 cm", run_config(scale, rho=20, prolongation=0.05)),
-        Series("rho = 1", run_config(scale, rho=1)),
+        Series("rho = 20", setup.run(rho=20)),
+        Series("rho = 20, prolongation 5 cm", setup.run(rho=20, prolongation=0.05)),
+        Series("rho = 1", setup.run(rho=1)),
         # half a hole's width: every 20 cm hole closes (the paper: "a few centimetres")
-        Series("rho = 20, prolongation 10 cm", run_config(scale, rho=20, prolongation=0.1))))
+        Series("rho = 20, prolongation 10 cm", setup.run(rho=20, prolongation=0.1))))
 
 
 def fig5_claims(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:

@@ -6,14 +6,14 @@ from pathlib import Path
 
 from rlpr.experiments.claims import Claim, monotone, status
 from rlpr.experiments.data import final, series_runs
-from rlpr.experiments.plans import Experiment, Plan, Scale, Series, run_config
+from rlpr.experiments.plans import Experiment, Plan, Scale, Series, Setup
 
 SIGMAS = (0.95, 0.85, 0.60, 0.40, 0.20)
 
 
-def fig6_plan(scale: Scale) -> Plan:
+def fig6_plan(setup: Setup) -> Plan:
     return Plan("fig6", "Fig. 6: learning with unreliable landmarks sigma", tuple(
-        Series(f"sigma = {round(s * 100)} %", run_config(scale, sigma=s)) for s in SIGMAS))
+        Series(f"sigma = {round(s * 100)} %", setup.run(sigma=s)) for s in SIGMAS))
 
 
 def fig6_claims(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Claim]:

@@ -10,17 +10,17 @@ import numpy as np
 from rlpr.experiments.claims import Claim, status
 from rlpr.experiments.data import Stat, eval_results
 from rlpr.experiments.figures import pyplot, save_both
-from rlpr.experiments.plans import EvalItem, Experiment, Plan, Scale, Series, run_config
+from rlpr.experiments.plans import STRESS_WORLD, EvalItem, Experiment, Plan, Scale, Series, Setup
 
 METRICS = ("mean_clearance", "middle_band_share", "collision_rate")
 
 
-def fig7_plan(scale: Scale) -> Plan:
+def fig7_plan(setup: Setup) -> Plan:
     return Plan("fig7", "Fig. 7: ad-hoc transfer of GRLPR policies to floor", (
-        Series("perfect lines", run_config(scale, variant="split")),
-        Series("rho = 10", run_config(scale, variant="split", rho=10))),
-        (EvalItem("adhoc", "perfect lines", -1, None, True),
-         EvalItem("adhoc", "rho = 10", -1, None, True)))
+        Series("perfect lines", setup.run(variant="split")),
+        Series("rho = 10", setup.run(variant="split", rho=10))),
+        (EvalItem("adhoc", "perfect lines", -1, None, STRESS_WORLD, True),
+         EvalItem("adhoc", "rho = 10", -1, None, STRESS_WORLD, True)))
 
 
 def fig7_metrics(plan: Plan, scale: Scale, seeds: list[int], out: Path

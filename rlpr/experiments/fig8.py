@@ -26,54 +26,57 @@ from rlpr.experiments.claims import (
     status,
     worst_checkpoint,
 )
+from rlpr.experiments.configs import METHODS
 from rlpr.experiments.data import EvalResult, Stat, eval_results
 from rlpr.experiments.figures import pyplot, save_both
-from rlpr.experiments.jobs import METHODS
 from rlpr.experiments.plans import (
     SOURCE_WORLD,
+    STRESS_WORLD,
     EvalItem,
     Experiment,
     Plan,
     Scale,
     Series,
-    run_config,
+    Setup,
 )
 
 TARGET_NOISE = (None, 1, 10, 20)
 OUTLIER_RATE = 0.5  # [choice] a policy that collides in more than half its runs "fails"
 
 
-def fig8_plan(scale: Scale) -> Plan:
-    last = scale.checkpoints - 1  # trajectories: Eq. (5) at rho 1, 10, 20 (Fig. 8) and ad-hoc
-    evals = [EvalItem(method, "tabular" if method != "adhoc" else "grlpr", i, rho,
+def fig8_plan(setup: Setup) -> Plan:
+    checkpoints = setup.scale.checkpoints
+    last = checkpoints - 1  # trajectories: Eq. (5) at rho 1, 10, 20 (Fig. 8) and ad-hoc
+    evals = [EvalItem(method, "tabular" if method != "adhoc" else "grlpr", i, rho, STRESS_WORLD,
                       i == last and (rho is not None if method == "vote" else
                                      method == "adhoc" and rho is None))
              for method in ("vote", "weighted", "adhoc")
-             for i in range(scale.checkpoints) for rho in TARGET_NOISE]
+             for i in range(checkpoints) for rho in TARGET_NOISE]
     return Plan("fig8", "Fig. 8: Eq. (5) transfer to floor from every checkpoint", (
-        Series("tabular", run_config(scale, variant="split", grlpr=False)),
-        Series("grlpr", run_config(scale, variant="split"))), tuple(evals), curves=False)
+        Series("tabular", setup.tabular(setup.source_rho)),
+        Series("grlpr", setup.run(variant="split"))), tuple(evals), curves=False)
 
 
-def escape_plan(scale: Scale) -> Plan:
+def escape_plan(setup: Setup) -> Plan:
     label = "tabular, escape actions"
-    last = scale.checkpoints - 1
+    checkpoints = setup.scale.checkpoints
     return Plan(
         "fig8-escape", "Eq. (5) transfer to floor from every checkpoint of a source "
         "trained with Section 5.3's escape actions",
-        (Series(label, run_config(scale, variant="split", grlpr=False, escape_actions=True)),),
-        tuple(EvalItem("vote", label, i, rho, i == last and rho in (None, 10))
-              for i in range(scale.checkpoints) for rho in TARGET_NOISE),
+        (Series(label, setup.tabular(setup.source_rho, escape_actions=True)),),
+        tuple(EvalItem("vote", label, i, rho, STRESS_WORLD,
+                       i == checkpoints - 1 and rho in (None, 10))
+              for i in range(checkpoints) for rho in TARGET_NOISE),
         curves=False)
 
 
-def office_plan(scale: Scale) -> Plan:
-    last = scale.checkpoints - 1
+def office_plan(setup: Setup) -> Plan:
+    last = setup.scale.checkpoints - 1
     return Plan(
         "eq5-office", f"Eq. (5) transfer of fig8's source back into {SOURCE_WORLD}, its "
         "own training world (wander)",
-        (Series("tabular", run_config(scale, variant="split", grlpr=False)),),
-        tuple(EvalItem("vote", "tabular", last, rho, rho is None, world=SOURCE_WORLD)
+        (Series("tabular", setup.tabular(setup.source_rho)),),
+        tuple(EvalItem("vote", "tabular", last, rho, SOURCE_WORLD, rho is None)
               for rho in TARGET_NOISE), curves=False)
 
 

@@ -19,8 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
-
+from rlpr.experiments.configs import METHODS, EvalJobConfig, RunConfig, checkpoint_episodes
 from rlpr.experiments.sweep import (
     JobError,
     finish_job,
@@ -30,55 +29,6 @@ from rlpr.experiments.sweep import (
     read_done,
     write_json,
 )
-
-TARGET_WORLD = "floor"  # [choice] the unknown world of Figs. 7 and 8
-METHODS = {"adhoc": "ad-hoc GRLPR", "vote": "Eq. (5)", "weighted": "Eq. (2)"}
-
-
-class RunConfig(BaseModel):
-    """The config of one training job (the seed is passed beside it)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    world: str = Field("office", description="[paper] Training world (Fig. 1).")
-    train: dict[str, Any] = Field(description="TrainConfig fields except the seed.")
-    checkpoints: int = Field(5, ge=1, le=100, description="Evenly spaced checkpoints.")
-    conf_every: int = Field(1_000, ge=1, description="Episodes between Conf(pi') rows.")
-    init_from: str | None = Field(
-        None, description="Key of a finished training job whose final policy, transferred by "
-        "Eq. (5), initialises unseen observations (Section 5.2, end); None: learn from scratch.")
-
-    @model_serializer(mode="wrap")
-    def _without_unset_init(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
-        """``init_from`` is in the dump (and the key) only when set: older keys stay the same."""
-        data: dict[str, Any] = handler(self)
-        if data.get("init_from") is None:
-            data.pop("init_from", None)
-        return data
-
-
-class EvalJobConfig(BaseModel):
-    """The config of one evaluation job of a finished run's checkpoint."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    source: str = Field(description="Key of the training job.")
-    checkpoint: int = Field(ge=1, description="Episodes of the checkpoint.")
-    method: str = Field(description="adhoc: the policy as it is; vote: Eq. (5); weighted: Eq. (2).")
-    world: str = TARGET_WORLD
-    rho: int | None = Field(None, description="Line noise in the target world (None: perfect).")
-    runs: int = 32
-    steps: int = 1_000
-    trajectories: bool = False
-
-
-def checkpoint_episodes(episodes: int, test_every: int, count: int) -> list[int]:
-    """``count`` evenly spaced checkpoints, at test-block ends, the last at ``episodes``."""
-    marks = set()
-    for i in range(1, count + 1):
-        blocks = -(-episodes * i // (count * test_every))  # ceil
-        marks.add(min(episodes, blocks * test_every))
-    return sorted(marks)
 
 
 def train_job(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
@@ -97,31 +47,32 @@ def eval_job(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
         raise JobError(f"{type(error).__name__}: {first_line(error)}") from None
 
 
+def _started(kind: str, config: dict[str, Any], seed: int, out: str
+             ) -> tuple[str, Path, dict[str, Any] | None]:
+    """The job's key, its folder and, if it has finished, its result."""
+    key = job_key(kind, config, seed)
+    return key, job_dir(out, kind, key), read_done(out, kind, key)
+
+
 def _train(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
     from rlpr import runs
     from rlpr.policy import save_policy
-    from rlpr.training import TrainConfig, TrainState, new_state, run_training, summary
+    from rlpr.training import TrainState, new_state, run_training, summary
     from sim.loading import load_world
 
-    key = job_key("train", config, seed)
-    done = read_done(out, "train", key)
+    key, folder, done = _started("train", config, seed, out)
     if done is not None:
         return done
     spec = RunConfig.model_validate(config)
-    folder = job_dir(out, "train", key)
-    state = new_state(TrainConfig.model_validate({**spec.train, "seed": seed}),
-                      load_world(spec.world))
-    conf_rows: list[dict[str, Any]] = []
+    state = new_state(spec.train_config(seed), load_world(spec.world))
     latest = runs.latest_checkpoint(folder)
-    if latest is not None:
-        runs.restore_state(state, latest, folder / "curves.csv")
-        conf_rows = [r for r in read_conf(folder / "conf.csv")
-                     if r["episode"] <= state.episodes_done]
+    conf_rows = _resume(state, latest, folder) if latest is not None else []
     init: dict[str, Any] = {}
     if spec.init_from is not None:
         init = initialise_from_run(state, out, spec.init_from, folder, resumed=latest is not None)
     write_json(folder / "config.json", {"key": key, "seed": seed, "run": config,
-                                        "world": spec.world})
+                                        "world": spec.world,
+                                        "train_config": state.config.model_dump(mode="json")})
     marks = set(checkpoint_episodes(state.config.episodes, state.config.test_every,
                                     spec.checkpoints))
 
@@ -141,6 +92,14 @@ def _train(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
               "checkpoints": sorted(marks), **init}
     write_json(folder / "summary.json", result)
     return finish_job(folder, result)
+
+
+def _resume(state: Any, checkpoint: Path, folder: Path) -> list[dict[str, Any]]:
+    """Continue ``state`` from ``checkpoint``; the Conf rows written up to it."""
+    from rlpr import runs
+
+    runs.restore_state(state, checkpoint, folder / "curves.csv")
+    return [r for r in read_conf(folder / "conf.csv") if r["episode"] <= state.episodes_done]
 
 
 def initialise_from_run(state: Any, out: str, source: str, folder: Path,
@@ -214,12 +173,10 @@ def _evaluate(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
     from sim.config import SimConfig
     from sim.loading import load_world
 
-    key = job_key("eval", config, seed)
-    done = read_done(out, "eval", key)
+    key, folder, done = _started("eval", config, seed, out)
     if done is not None:
         return done
     spec = EvalJobConfig.model_validate(config)
-    folder = job_dir(out, "eval", key)
     checkpoints = job_dir(out, "train", spec.source) / "checkpoints"
     source = checkpoints / f"policy-{spec.checkpoint:07d}.npz"
     start = time.perf_counter()

@@ -1,10 +1,12 @@
-"""What an experiment is made of: its scale, its runs (series), its evaluations, its jobs.
+"""What an experiment is made of: its scale, its reading, its runs (series), its evaluations,
+its jobs.
 
-Every run is defined by its config alone (world, :class:`~rlpr.training.TrainConfig` without
-the seed, checkpoints, Conf interval); its key hashes that config and the seed, so experiments
-that need the same run share it (fig5's rho = 20 run is fig5-prolong's "without", fig7's
-GRLPR run with perfect lines is fig8's ad-hoc source, conf's tabular run with perfect lines is
-fig8's Eq. (5) / Eq. (2) source). The experiments themselves are one module each
+Every run is defined by its config alone (world, reading, the experiment's settings,
+checkpoints, Conf interval: :class:`~rlpr.experiments.configs.RunConfig`); its key hashes that
+config and the seed, so experiments that need the same run share it (fig5's rho = 20 run is
+fig5-prolong's "without", fig7's GRLPR run with perfect lines is fig8's ad-hoc source, conf's
+tabular run at the reading's ``transfer_source_rho`` is fig8's Eq. (5) / Eq. (2) source), and
+the runs of two readings never clash. The experiments themselves are one module each
 (``fig5.py`` ... ``transfer_init.py``); ``docs/reproduce.md`` describes them.
 """
 
@@ -13,23 +15,29 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from rlpr.experiments.jobs import (
+from rlpr.experiments.configs import (
     METHODS,
-    TARGET_WORLD,
     EvalJobConfig,
+    LearnSettings,
     RunConfig,
+    SimSettings,
+    TrainSettings,
     checkpoint_episodes,
-    eval_job,
-    train_job,
 )
+from rlpr.experiments.jobs import eval_job, train_job
 from rlpr.experiments.sweep import Job, job_key
+from rlpr.readings import DEFAULT_READING, Reading, get_reading
+from rlpr.regions import Variant
+from sim.worldgen import OFFICE_LIKE
 
 if TYPE_CHECKING:
     from rlpr.experiments.claims import Claim
 
-SOURCE_WORLD = "office"  # the training world of every source run
+SOURCE_WORLD = "office"  # [paper] the training world of every source run (Fig. 1)
+STRESS_WORLD = "floor"  # Section 5.3's hard cases: reported, not aimed at
+TARGETS = (*OFFICE_LIKE, STRESS_WORLD)  # the unknown worlds of Figs. 7 and 8
 
 
 @dataclass(frozen=True)
@@ -73,8 +81,8 @@ class EvalItem:
     series: str  # label of the source run in the experiment's series
     checkpoint_index: int  # 0-based; -1 is the last (the end of training)
     rho: int | None
+    world: str  # where the policy wanders
     trajectories_seed0: bool = False
-    world: str = TARGET_WORLD  # where the policy is evaluated
 
 
 @dataclass(frozen=True)
@@ -86,6 +94,7 @@ class Plan:
     series: tuple[Series, ...]
     evals: tuple[EvalItem, ...] = ()
     curves: bool = True  # show learning curves of the series
+    reading: str = DEFAULT_READING  # the name of the reading its runs follow
 
     def get(self, label: str) -> Series:
         """The series called ``label`` (KeyError naming the known ones otherwise)."""
@@ -94,6 +103,42 @@ class Plan:
                 return series
         raise KeyError(f"{self.name} has no series {label!r}: expected one of "
                        f"{', '.join(s.label for s in self.series)}")
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One scale under one reading: what an experiment's plan is built from."""
+
+    scale: Scale
+    reading_name: str
+    reading: Reading
+
+    @staticmethod
+    def of(scale: Scale, reading: str = DEFAULT_READING) -> Setup:
+        """The named reading (ValueError naming the known ones otherwise)."""
+        return Setup(scale, reading, get_reading(reading))
+
+    def run(self, *, variant: Variant = "eq1", grlpr: bool = True, rho: int | None = None,
+            prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
+            episodes: int | None = None, escape_actions: bool = False) -> RunConfig:
+        """A training run under this reading with the experiment's own settings."""
+        settings = TrainSettings(
+            episodes=self.scale.episodes if episodes is None else episodes, variant=variant,
+            sim=SimSettings(rho=rho, prolongation=prolongation, sigma=sigma,
+                            escape_actions=escape_actions),
+            learn=LearnSettings(grlpr=grlpr))
+        return RunConfig(world=world, reading=self.reading.model_dump(mode="json"),
+                         train=settings, checkpoints=self.scale.checkpoints,
+                         conf_every=self.scale.conf_every)
+
+    def tabular(self, rho: int | None = None, **settings: Any) -> RunConfig:
+        """A tabular run with split regions (Section 5's Eq. (5) sources)."""
+        return self.run(variant="split", grlpr=False, rho=rho, **settings)
+
+    @property
+    def source_rho(self) -> int | None:
+        """The line noise of Fig. 8's tabular source: the reading's ``transfer_source_rho``."""
+        return self.reading.transfer_source_rho
 
 
 ClaimsFunction = Callable[[Plan, Scale, list[int], Path], list["Claim"]]
@@ -105,28 +150,11 @@ class Experiment:
     """One experiment of ``rlpr-lab reproduce``: its plan, its claims, its own files."""
 
     name: str
-    plan: Callable[[Scale], Plan]
+    plan: Callable[[Setup], Plan]
     claims: ClaimsFunction  # (plan, scale, seeds, out) -> the rows of REPORT.md's table
     # (plan, scale, seeds, out, folder) -> the figures and tables of this experiment beyond the
     # ones every experiment gets (runs CSV, evaluations CSV, trajectory pictures)
     files: FilesFunction | None = None
-
-
-def run_config(scale: Scale, *, variant: str = "eq1", grlpr: bool = True, rho: int | None = None,
-               prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
-               episodes: int | None = None, escape_actions: bool = False) -> RunConfig:
-    from rlpr.qlambda import LearnConfig
-    from rlpr.training import TrainConfig
-    from sim.config import SimConfig
-
-    train = TrainConfig(episodes=scale.episodes if episodes is None else episodes,
-                        variant=variant,
-                        sim=SimConfig(rho=rho, prolongation=prolongation, sigma=sigma,
-                                      escape_actions=escape_actions),
-                        learn=LearnConfig(grlpr=grlpr)).model_dump(mode="json")
-    del train["seed"]
-    return RunConfig(world=world, train=train, checkpoints=scale.checkpoints,
-                     conf_every=scale.conf_every)
 
 
 def series_config(plan: Plan, series: Series, seed: int) -> RunConfig:
@@ -144,7 +172,7 @@ def series_key(plan: Plan, series: Series, seed: int) -> str:
 
 def checkpoints_of(plan: Plan, label: str) -> list[int]:
     run = plan.get(label).run
-    return checkpoint_episodes(run.train["episodes"], run.train["test_every"], run.checkpoints)
+    return checkpoint_episodes(run.train.episodes, run.train.test_every, run.checkpoints)
 
 
 def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobConfig:
@@ -161,16 +189,15 @@ def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobC
 
 def train_cost(run: RunConfig) -> float:
     """Expected core-seconds (measured on the 2-core machine, see docs/reproduce.md)."""
-    sim, learn = run.train["sim"], run.train["learn"]
-    rho = sim["rho"]
-    per_1000 = 0.75 if learn["grlpr"] else 0.4
-    if rho is not None:
-        per_1000 *= 1.0 + 0.07 * rho if learn["grlpr"] else 0.5
-    if sim["sigma"] < 1:
-        per_1000 *= 1.0 + 0.6 * (1 - sim["sigma"])
+    sim, grlpr = run.train.sim, run.train.learn.grlpr
+    per_1000 = 0.75 if grlpr else 0.4
+    if sim.rho is not None:
+        per_1000 *= 1.0 + 0.07 * sim.rho if grlpr else 0.5
+    if sim.sigma < 1:
+        per_1000 *= 1.0 + 0.6 * (1 - sim.sigma)
     if run.init_from is not None:  # transfer-init in floor: few collisions, long episodes
         per_1000 *= 5.5
-    return per_1000 * run.train["episodes"] / 1000 + 2.0
+    return per_1000 * run.train.episodes / 1000 + 2.0
 
 
 def eval_cost(config: EvalJobConfig) -> float:
@@ -187,13 +214,14 @@ def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
                 run = series_config(plan, series, seed)
                 job = Job("train", train_job, run.model_dump(), seed, train_cost(run),
                           depends=() if run.init_from is None else (run.init_from,),
-                          label=f"{plan.name} {series.label} seed {seed}")
+                          label=f"{plan.reading}: {plan.name} {series.label} seed {seed}")
                 jobs.setdefault(job.key, job)
             for item in plan.evals:
                 config = eval_config(plan, item, scale, seed)
                 job = Job("eval", eval_job, config.model_dump(), seed, eval_cost(config),
                           depends=(config.source,),
-                          label=f"{plan.name} {METHODS[item.method]} of {item.series} at "
+                          label=f"{plan.reading}: {plan.name} {METHODS[item.method]} of "
+                          f"{item.series} at "
                           f"{config.checkpoint} episodes in {item.world}, target rho "
                           f"{item.rho}, seed {seed}")
                 jobs.setdefault(job.key, job)

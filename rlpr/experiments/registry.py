@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from rlpr.experiments import conf, fig5, fig6, fig7, fig8, transfer_init
-from rlpr.experiments.plans import Experiment, Plan, Scale
+from rlpr.experiments.plans import Experiment, Plan, Scale, Setup
+from rlpr.readings import DEFAULT_READING
 
 REGISTRY: dict[str, Experiment] = {
     e.name: e for module in (fig5, fig6, fig7, fig8, conf, transfer_init)
@@ -12,6 +15,9 @@ EXPERIMENTS = tuple(REGISTRY)  # fig5, fig5-prolong, fig6, fig7, fig8, fig8-esca
 # conf, transfer-init
 
 
-def plans(scale: Scale) -> dict[str, Plan]:
-    """Every experiment's plan at ``scale``, in report order."""
-    return {name: REGISTRY[name].plan(scale) for name in EXPERIMENTS}
+def plans(scale: Scale, reading: str = DEFAULT_READING) -> dict[str, Plan]:
+    """Every experiment's plan at ``scale`` under the named reading, in report order
+    (ValueError naming the known readings for an unknown one)."""
+    setup = Setup.of(scale, reading)
+    return {name: dataclasses.replace(REGISTRY[name].plan(setup), reading=reading)
+            for name in EXPERIMENTS}

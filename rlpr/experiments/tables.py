@@ -7,8 +7,8 @@ import io
 import re
 from pathlib import Path
 
+from rlpr.experiments.configs import METHODS
 from rlpr.experiments.data import EvalResult, series_runs
-from rlpr.experiments.jobs import METHODS
 from rlpr.experiments.plans import Plan
 from rlpr.experiments.sweep import job_dir
 from sim.atomic import atomic_write_bytes

@@ -13,27 +13,26 @@ import numpy as np
 from rlpr.experiments.claims import Claim, status
 from rlpr.experiments.data import SMOOTH_BLOCKS, RunData, Stat, series_runs, smooth
 from rlpr.experiments.figures import plot_learning, save_both
-from rlpr.experiments.jobs import TARGET_WORLD
-from rlpr.experiments.plans import Experiment, Plan, Scale, Series, run_config
+from rlpr.experiments.plans import STRESS_WORLD, Experiment, Plan, Scale, Series, Setup
 from rlpr.experiments.tables import write_csv
 
-TRANSFER_SOURCE = "source (office, tabular, perfect lines)"  # conf's perfect-lines run
+TRANSFER_SOURCE = "source (office, tabular)"  # fig8's: at the reading's transfer_source_rho
 SCRATCH = "from scratch"
 INITIALISED = "initialised from Q'"
 EARLY_EPISODES = 2_000  # [choice] "early on": the first 2,000 episodes in the target world
 SUCCESS_LEVEL = 0.8  # [choice] episodes to 80 % success (10-block moving mean)
 JUMP_BLOCKS = 5  # [choice] jump-start over the first 5 test blocks too
+TARGET_WORLD = STRESS_WORLD  # [choice] where the goal-directed learning runs
 
 
-def transfer_init_plan(scale: Scale) -> Plan:
+def transfer_init_plan(setup: Setup) -> Plan:
     # both conditions are the same run config in the target world (with its goal); the
     # initialised one names the source run's key per seed (Series.init_from)
-    in_target = run_config(scale, variant="split", grlpr=False, world=TARGET_WORLD,
-                           episodes=scale.transfer_episodes)
+    in_target = setup.tabular(world=TARGET_WORLD, episodes=setup.scale.transfer_episodes)
     return Plan(
         "transfer-init", f"Goal-directed learning in {TARGET_WORLD}: from scratch vs "
         "initialised from the Eq. (5) transfer Q' (tabular, split)", (
-            Series(TRANSFER_SOURCE, run_config(scale, variant="split", grlpr=False)),
+            Series(TRANSFER_SOURCE, setup.tabular(setup.source_rho)),
             Series(SCRATCH, in_target),
             Series(INITIALISED, in_target, init_from=TRANSFER_SOURCE)), curves=False)
 

@@ -2,6 +2,9 @@
 
 Everything here reads what the jobs wrote (``done.json``, ``curves.csv``, ``conf.csv``,
 ``result.json``); nothing is hard-coded but the paper's claims (each experiment's module).
+A report covers one or more readings: each gets its figures and tables in
+``out/<reading>/<experiment>/`` and a column of the claims table; the first reading is the one
+the status column and the causes are about.
 
 - :mod:`.markdown`: the text of REPORT.md (the claims table, the differences, the sections);
 - :mod:`.measured`: the diagnostics measured when the report is made;
@@ -10,26 +13,23 @@ Everything here reads what the jobs wrote (``done.json``, ``curves.csv``, ``conf
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
-import numpy as np
-
-from rlpr.experiments.claims import Claim
 from rlpr.experiments.data import eval_results, is_complete
 from rlpr.experiments.figures import learning_curves
-from rlpr.experiments.plans import Plan, Scale, series_key
+from rlpr.experiments.plans import Plan, Scale
 from rlpr.experiments.registry import REGISTRY, plans
 from rlpr.experiments.report import measured
-from rlpr.experiments.report.markdown import markdown
-from rlpr.experiments.sweep import SweepResult, job_dir
+from rlpr.experiments.report.markdown import ReadingReport, markdown
+from rlpr.experiments.sweep import SweepResult
 from rlpr.experiments.tables import copy_trajectories, write_evals_csv, write_runs_csv
+from rlpr.readings import get_reading
 from sim.atomic import atomic_write_bytes
 
 
 def experiment_outputs(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[Path]:
-    """The figures and CSV tables of one finished experiment, in ``out/<name>/``."""
-    folder = out / plan.name
+    """The figures and CSV tables of one finished experiment, in ``out/<reading>/<name>/``."""
+    folder = out / plan.reading / plan.name
     files = [write_runs_csv(plan, seeds, out, folder)]
     if plan.curves:
         files += learning_curves(plan, seeds, out, folder)
@@ -43,46 +43,26 @@ def experiment_outputs(plan: Plan, scale: Scale, seeds: list[int], out: Path) ->
     return files
 
 
-def write_report(out: Path, scale: Scale, seeds: list[int], command: str,
-                 sweep: SweepResult | None = None) -> Path:
-    """Figures and tables of every experiment finished in ``out``, and ``out/REPORT.md``."""
-    done = [p for p in plans(scale).values() if is_complete(p, scale, seeds, out)]
-    sections, rows = [], []
+def reading_report(out: Path, scale: Scale, seeds: list[int], reading: str) -> ReadingReport:
+    """The claims and the files of every experiment of ``reading`` finished in ``out``."""
+    done = [p for p in plans(scale, reading).values() if is_complete(p, scale, seeds, out)]
+    claims, files = [], {}
     for plan in done:
-        files = experiment_outputs(plan, scale, seeds, out)
-        rows += REGISTRY[plan.name].claims(plan, scale, seeds, out)
-        links = ", ".join(f"[{f.name}]({f.relative_to(out).as_posix()})" for f in files)
-        pictures = [f for f in files if f.suffix == ".png"]
-        sections.append(f"### {plan.name}: {plan.title}\n\n" + "".join(
-            f"![{f.stem}]({f.relative_to(out).as_posix()})\n" for f in pictures)
-            + f"\nFiles: {links}\n")
-    text = markdown(scale, seeds, command, rows, sections, done, sweep,
-                    _diagnostics(scale, seeds, out, rows))
+        files[plan.name] = experiment_outputs(plan, scale, seeds, out)
+        claims += REGISTRY[plan.name].claims(plan, scale, seeds, out)
+    return ReadingReport(reading, get_reading(reading), done, claims, files)
+
+
+def write_report(out: Path, scale: Scale, seeds: list[int], readings: list[str], command: str,
+                 sweep: SweepResult | None = None) -> Path:
+    """Figures and tables of every experiment finished in ``out`` for each of ``readings``, and
+    ``out/REPORT.md`` with one column of our numbers per reading."""
+    reports = [reading_report(out, scale, seeds, name) for name in readings]
+    first = reports[0]
+    diagnostics = None
+    if any(c.status == "differs" for c in first.claims):
+        diagnostics = measured.measure(out, scale, seeds, first.name)
+    text = markdown(out, scale, seeds, command, reports, sweep, diagnostics)
     path = out / "REPORT.md"
     atomic_write_bytes(path, text.encode())
     return path
-
-
-def _diagnostics(scale: Scale, seeds: list[int], out: Path,
-                 rows: list[Claim]) -> measured.Diagnostics | None:
-    """The measurements behind the causes, when some claim differs."""
-    if not any(c.status == "differs" for c in rows):
-        return None
-    every = plans(scale)
-    fig8 = every["fig8"]
-    policy = None
-    if seeds:
-        policy = job_dir(out, "train", series_key(fig8, fig8.get("tabular"), seeds[0])
-                         ) / "policy.npz"
-    found = measured.measure(policy)
-
-    def perfect_lines_collisions(name: str) -> float | None:
-        """Mean wander collision rate with perfect lines of experiment ``name``, if done."""
-        if not is_complete(every[name], scale, seeds, out):
-            return None
-        return float(np.mean([float(r["collision_rate"])
-                              for item, r in eval_results(every[name], scale, seeds, out)
-                              if item.rho is None]))
-
-    return dataclasses.replace(found, in_source_world=perfect_lines_collisions("eq5-office"),
-                               with_escape=perfect_lines_collisions("fig8-escape"))

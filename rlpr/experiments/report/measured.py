@@ -11,7 +11,12 @@ from typing import Any
 import numpy as np
 
 from rlpr.diagnostics import Reliability, psi_r_reliability
+from rlpr.experiments.data import eval_results, is_complete
+from rlpr.experiments.plans import SOURCE_WORLD, Scale, series_key
+from rlpr.experiments.registry import plans
+from rlpr.experiments.sweep import job_dir
 from rlpr.kernels import rlpr_code
+from rlpr.readings import Reading, get_reading
 from rlpr.regions import Variant, num_bits
 from sim.config import SimConfig
 from sim.loading import load_world
@@ -33,7 +38,7 @@ class Diagnostics:
 
 
 def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: bool,
-                  samples: int = SAMPLES, seed: int = 0) -> float:
+                  near_depth: float, samples: int = SAMPLES, seed: int = 0) -> float:
     """Share of random observations in ``world`` whose psi_r lacks data for some action."""
     complete: Any = np.asarray(q_has_data).all(axis=1)  # (num_codes,) bool
     simulator = Simulator(load_world(world), sim, seed)
@@ -41,30 +46,52 @@ def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: 
     for _ in range(samples):
         simulator.reset()
         code = rlpr_code(simulator.buffers.lines, simulator.num_lines, split,
-                         sim.robot_radius, 0.5)
+                         sim.robot_radius, near_depth)
         missing += not complete[code]
     return missing / samples
 
 
-def measure(source_policy: Path | None) -> Diagnostics:
-    """The diagnostics behind the causes; ``source_policy`` is fig8's tabular source (seed 0)."""
-    office = load_world("office")
+def measure(out: Path, scale: Scale, seeds: list[int], reading: str) -> Diagnostics:
+    """The diagnostics behind the causes, under the named reading's simulator, from what its
+    jobs wrote in ``out`` (fig8's tabular source of the first seed, eq5-office, fig8-escape)."""
+    values = get_reading(reading)
+    office = load_world(SOURCE_WORLD)
     reliability = {
-        label: psi_r_reliability(office, SimConfig(rho=rho, prolongation=prolong),
-                                 samples=SAMPLES)
+        label: psi_r_reliability(office, values.sim(rho=rho, prolongation=prolong),
+                                 near_depth=values.near_depth, samples=SAMPLES)
         for label, rho, prolong in (("rho = 1", 1, 0.0), ("rho = 10", 10, 0.0),
                                     ("rho = 20", 20, 0.0), ("rho = 20 + 5 cm", 20, 0.05))
     }
+    every = plans(scale, reading)
+    fig8 = every["fig8"]
     unseen: dict[str, float] = {}
-    if source_policy is not None and source_policy.is_file():
-        from rlpr.policy import load_policy
-        from rlpr.transfer import vote_transfer
+    if seeds:
+        source = job_dir(out, "train", series_key(fig8, fig8.get("tabular"), seeds[0]))
+        unseen = _unseen(source / "policy.npz", values)
 
-        policy = load_policy(source_policy)
-        _, codes, _ = policy.rows()
-        variant: Variant = "split" if policy.variant == "split" else "eq1"
-        transferred = vote_transfer(codes, policy.effective_q(), 1 << num_bits(variant))
-        for label, rho in (("perfect lines", None), ("rho = 10", 10), ("rho = 20", 20)):
-            unseen[label] = no_data_share(transferred.has_data, "floor", SimConfig(rho=rho),
-                                          split=variant == "split")
-    return Diagnostics(reliability, unseen)
+    def perfect_lines_collisions(name: str) -> float | None:
+        """Mean wander collision rate with perfect lines of experiment ``name``, if done."""
+        if not is_complete(every[name], scale, seeds, out):
+            return None
+        return float(np.mean([float(r["collision_rate"])
+                              for item, r in eval_results(every[name], scale, seeds, out)
+                              if item.rho is None]))
+
+    return Diagnostics(reliability, unseen, perfect_lines_collisions("eq5-office"),
+                       perfect_lines_collisions("fig8-escape"))
+
+
+def _unseen(source_policy: Path, reading: Reading) -> dict[str, float]:
+    """Share of observations in floor without data in the Eq. (5) transfer of the source."""
+    if not source_policy.is_file():
+        return {}
+    from rlpr.policy import load_policy
+    from rlpr.transfer import vote_transfer
+
+    policy = load_policy(source_policy)
+    _, codes, _ = policy.rows()
+    variant: Variant = "split" if policy.variant == "split" else "eq1"
+    transferred = vote_transfer(codes, policy.effective_q(), 1 << num_bits(variant))
+    return {label: no_data_share(transferred.has_data, "floor", reading.sim(rho=rho),
+                                 split=variant == "split", near_depth=reading.near_depth)
+            for label, rho in (("perfect lines", None), ("rho = 10", 10), ("rho = 20", 20))}
