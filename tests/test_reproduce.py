@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.experiments import EXPERIMENTS, FULL, QUICK, jobs_for, plans
+from rlpr.experiments import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
+from rlpr.experiments.configs import checkpoint_episodes
 from rlpr.experiments.data import Stat, smooth
-from rlpr.experiments.jobs import checkpoint_episodes
 from rlpr.experiments.sweep import job_key
+from rlpr.experiments.worlds import TARGETS
 
 
 def _key(experiment: str, label: str, seed: int = 0) -> str:
@@ -32,15 +33,39 @@ def test_runs_are_shared_between_experiments() -> None:
     every = jobs_for(list(plans(FULL).values()), FULL, [0, 1])
     trains = [j for j in every if j.kind == "train"]
     # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular)
-    # + 1 (conf rho 10) + 2 (transfer-init in floor: from scratch and initialised; its source
+    # + 1 (conf rho 10) + 2 (transfer-init in loop: from scratch and initialised; its source
     # is conf's run) + 1 (fig8-escape: tabular with escape actions)
     assert len(trains) == 18 * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
-    # fig7's ad-hoc evaluation of its perfect-lines run is fig8's at the last checkpoint;
-    # eq5-office evaluates fig8's last Eq. (5) policy in office at 4 noise levels;
-    # fig8-escape evaluates Eq. (5) of every checkpoint of its own source at 4 noise levels
-    assert len(evals) == (2 + 3 * FULL.checkpoints * 4 - 1 + 4 + FULL.checkpoints * 4) * 2
+    assert len(evals) == evals_per_seed(FULL) * 2
     assert all(d in {j.key for j in trains} for j in every for d in j.depends)
+
+
+def evals_per_seed(scale: Scale) -> int:
+    """fig8: 3 methods x 4 worlds x checkpoints x 4 target noises; fig7: 2 runs x 4 worlds, of
+    which the perfect-lines run's are fig8's ad-hoc ones at the last checkpoint; fig8-escape:
+    4 worlds x checkpoints x 4 noises; eq5-office: 4 noises in office."""
+    worlds = len(TARGETS)
+    return 3 * worlds * scale.checkpoints * 4 + worlds + worlds * scale.checkpoints * 4 + 4
+
+
+def test_every_transfer_experiment_evaluates_in_every_target() -> None:
+    every = plans(FULL)
+    assert TARGETS == ("loop", "wing", "annex", "floor")
+    for name in ("fig7", "fig8", "fig8-escape"):
+        assert {item.world for item in every[name].evals} == set(TARGETS), name
+    fig8 = every["fig8"].evals
+    for method in ("vote", "weighted", "adhoc"):
+        mine = [i for i in fig8 if i.method == method]
+        assert len(mine) == len(TARGETS) * FULL.checkpoints * 4
+    assert {item.world for item in every["eq5-office"].evals} == {"office"}
+    # the report shows few trajectories: fig7 2, fig8 4, fig8-escape 2, eq5-office 1
+    drawn = {name: [i for i in every[name].evals if i.trajectories_seed0]
+             for name in ("fig7", "fig8", "fig8-escape", "eq5-office")}
+    assert {k: len(v) for k, v in drawn.items()} == {"fig7": 2, "fig8": 4, "fig8-escape": 2,
+                                                      "eq5-office": 1}
+    assert {i.world for i in drawn["fig7"]} == {"loop"}
+    assert every["transfer-init"].series[1].run.world == "loop"
 
 
 def test_keys_are_stable_and_follow_the_config() -> None:
@@ -102,9 +127,9 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         lines = (run / "curves.csv").read_text().splitlines()
         world = json.loads((run / "config.json").read_text())["world"]
         episodes = QUICK.episodes if world == "office" else QUICK.transfer_episodes
+        assert world in ("office", "loop")
         assert len(lines) == 1 + episodes // 100
-    assert len(list((out / "evals").glob("*/done.json"))) == (
-        2 + 3 * QUICK.checkpoints * 4 - 1 + 4 + QUICK.checkpoints * 4)
+    assert len(list((out / "evals").glob("*/done.json"))) == evals_per_seed(QUICK)
     capsys.readouterr()
     # a second invocation finds every run: nothing is redone, the report is rewritten
     assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
@@ -117,7 +142,8 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    assert last.startswith("515 of 515 job(s) to run; estimated")
+    # 18 training runs and 328 evaluations per seed
+    assert last.startswith("1730 of 1730 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
     assert last.endswith("on 2 worker(s)")

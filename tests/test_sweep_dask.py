@@ -12,14 +12,17 @@ import pytest
 from rlpr.experiments import QUICK, jobs_for, plans
 from rlpr.experiments.jobs import train_job
 from rlpr.experiments.sweep import Job, SweepError, job_dir, open_executor, run_sweep
+from rlpr.experiments.worlds import TARGETS
 
 TINY = replace(QUICK, name="tiny", episodes=300, checkpoints=3, conf_every=100, eval_runs=3,
                eval_steps=60)
 
 
 def tiny_jobs() -> list[Job]:
-    """2 training runs x 300 episodes (fig7's two GRLPR runs) and their 2 ad-hoc evaluations."""
-    jobs = jobs_for([plans(TINY)["fig7"]], TINY, [0])
+    """2 training runs x 300 episodes (fig7's two GRLPR runs) and their 2 ad-hoc evaluations
+    in loop."""
+    jobs = [j for j in jobs_for([plans(TINY)["fig7"]], TINY, [0])
+            if j.kind == "train" or j.config["world"] == "loop"]
     assert sorted(j.kind for j in jobs) == ["eval", "eval", "train", "train"]
     return jobs
 
@@ -83,7 +86,7 @@ def test_reproduce_command_on_a_dask_scheduler(tmp_path: Path) -> None:
     report = (tmp_path / "REPORT.md").read_text()
     assert "| fig7 | rho = 10-trained keeps more clearance" in report
     assert len(list((tmp_path / "runs").glob("*/done.json"))) == 2
-    assert len(list((tmp_path / "evals").glob("*/done.json"))) == 2
+    assert len(list((tmp_path / "evals").glob("*/done.json"))) == 2 * len(TARGETS)
 
 
 def test_resume_redoes_only_the_unfinished(tmp_path: Path) -> None:

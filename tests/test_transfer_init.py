@@ -1,4 +1,4 @@
-"""``reproduce transfer-init``: goal-directed learning in floor from scratch vs from Q'."""
+"""``reproduce transfer-init``: goal-directed learning in loop from scratch vs from Q'."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def test_plan_has_the_two_conditions_and_the_dependency() -> None:
         assert scratch.depends == () and init.depends == (source,)
         assert init.config["init_from"] == source and "init_from" not in scratch.config
         assert {k: v for k, v in init.config.items() if k != "init_from"} == scratch.config
-        assert init.config["world"] == "floor" and init.config["train"]["episodes"] == 10_000
+        assert init.config["world"] == "loop" and init.config["train"]["episodes"] == 10_000
         assert init.config["train"]["variant"] == "split"
         assert init.config["train"]["learn"]["grlpr"] is False
         assert jobs[source].config["world"] == "office"
@@ -100,7 +100,7 @@ def test_initialised_run_starts_unseen_rows_at_q_prime(tmp_path: Path) -> None:
     np.testing.assert_array_equal(saved.q, expected.q)
     assert meta["source"] == source_key
     # a fresh state of the run: table.init is Q', and a new row starts at Q'(o', a)
-    state = new_state(config.train_config(0), load_world("floor"))
+    state = new_state(config.train_config(0), load_world("loop"))
     assert not state.table.init.any()
     initialise_from_run(state, str(tmp_path), source_key, tmp_path / "probe", resumed=False)
     np.testing.assert_array_equal(state.table.init, expected.q)
@@ -154,10 +154,10 @@ def test_reproduce_transfer_init_quick(tmp_path: Path,
     claim = next(row for row in rows if "beats learning from scratch early on" in row)
     assert "a good general navigation behaviour from scratch" in claim
     assert claim.endswith("| matches |") or claim.endswith("| differs |")
-    assert "600 goal-directed episodes in `floor`" in report
+    assert "600 goal-directed episodes in `loop`" in report
     with open(out / "first-guess" / "transfer-init" / "transfer-init.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert [r["condition"] for r in table] == [SCRATCH, INITIALISED]
     assert table[1]["init_from"] and not table[0]["init_from"]
     configs = [json.loads(p.read_text()) for p in out.glob("runs/*/config.json")]
-    assert sorted(c["world"] for c in configs) == ["floor", "floor", "office"]
+    assert sorted(c["world"] for c in configs) == ["loop", "loop", "office"]

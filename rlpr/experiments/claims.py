@@ -49,17 +49,36 @@ def by_checkpoint(results: list[EvalResult], method: str, rho: int | None,
     return found
 
 
-def worst_checkpoint(results: list[EvalResult],
-                     rho: int | None) -> tuple[Stat, dict[int, list[float]]]:
-    """Eq. (5) collision rates by checkpoint at target ``rho``, and the worst checkpoint's mean
-    over seeds."""
-    per = by_checkpoint(results, "vote", rho, "collision_rate")
-    return Stat.of([max(float(np.mean(v)) for v in per.values())] if per else []), per
+def in_worlds(results: list[EvalResult], worlds: tuple[str, ...]) -> list[EvalResult]:
+    """The evaluations that ran in one of ``worlds``."""
+    return [(item, r) for item, r in results if item.world in worlds]
 
 
-def pooled(per: dict[int, list[float]]) -> str:
-    values = [v for vs in per.values() for v in vs]
-    return f"mean {np.mean(values):.1%}, max {max(values):.1%}" if values else "n/a"
+@dataclass(frozen=True)
+class Worst:
+    """Eq. (5) collisions of the worst checkpoint (highest mean over seeds)."""
+
+    rate: Stat  # its collision rate, mean over seeds (one value: the worst mean)
+    per_100m: Stat  # its collisions per 100 m travelled, over seeds
+    rates: dict[int, list[float]]  # collision rates of every checkpoint, per seed
+
+    def text(self) -> str:
+        """The table cell: the worst rate, all checkpoints' mean and max, per 100 m."""
+        if self.rate.count == 0:
+            return "n/a"
+        values = [v for vs in self.rates.values() for v in vs]
+        return (f"{self.rate.pct()} (all: mean {np.mean(values):.1%}, max {max(values):.1%}); "
+                f"{self.per_100m.num(2)} per 100 m")
+
+
+def worst_checkpoint(results: list[EvalResult], rho: int | None) -> Worst:
+    """The Eq. (5) evaluations of ``results`` at target ``rho``: the worst checkpoint."""
+    rates = by_checkpoint(results, "vote", rho, "collision_rate")
+    if not rates:
+        return Worst(Stat.of([]), Stat.of([]), {})
+    worst = max(rates, key=lambda c: float(np.mean(rates[c])))
+    per_100m = by_checkpoint(results, "vote", rho, "collisions_per_100m")[worst]
+    return Worst(Stat.of([float(np.mean(rates[worst]))]), Stat.of(per_100m), rates)
 
 
 def correlation(pairs: list[tuple[float, float]]) -> float | None:

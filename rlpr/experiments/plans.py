@@ -28,16 +28,13 @@ from rlpr.experiments.configs import (
 )
 from rlpr.experiments.jobs import eval_job, train_job
 from rlpr.experiments.sweep import Job, job_key
+from rlpr.experiments.worlds import SOURCE_WORLD
 from rlpr.readings import DEFAULT_READING, Reading, get_reading
 from rlpr.regions import Variant
-from sim.worldgen import OFFICE_LIKE
 
 if TYPE_CHECKING:
     from rlpr.experiments.claims import Claim
 
-SOURCE_WORLD = "office"  # [paper] the training world of every source run (Fig. 1)
-STRESS_WORLD = "floor"  # Section 5.3's hard cases: reported, not aimed at
-TARGETS = (*OFFICE_LIKE, STRESS_WORLD)  # the unknown worlds of Figs. 7 and 8
 
 
 @dataclass(frozen=True)
@@ -188,21 +185,31 @@ def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobC
 
 
 def train_cost(run: RunConfig) -> float:
-    """Expected core-seconds (measured on the 2-core machine, see docs/reproduce.md)."""
+    """Expected core-seconds of a training run (measured on the 2-core machine under
+    first-guess, see docs/reproduce.md)."""
     sim, grlpr = run.train.sim, run.train.learn.grlpr
     per_1000 = 0.75 if grlpr else 0.4
     if sim.rho is not None:
         per_1000 *= 1.0 + 0.07 * sim.rho if grlpr else 0.5
     if sim.sigma < 1:
         per_1000 *= 1.0 + 0.6 * (1 - sim.sigma)
-    if run.init_from is not None:  # transfer-init in floor: few collisions, long episodes
-        per_1000 *= 5.5
+    if run.init_from is not None:  # transfer-init: fewer collisions, longer episodes
+        per_1000 *= 4.0
     return per_1000 * run.train.episodes / 1000 + 2.0
 
 
+EVAL_STEP_SHARE = {None: 1.0, 1: 0.9, 10: 0.25, 20: 0.15}
+"""The share of its steps a wander run lasts, relative to perfect lines (it ends at the first
+collision; under target noise most runs collide early), measured on first-guess sources."""
+
+
 def eval_cost(config: EvalJobConfig) -> float:
-    noise = 1.0 if config.rho is None else 1.0 + config.rho / 10
-    return config.runs * config.steps / 40_000 * noise + (2.0 if config.trajectories else 0.3)
+    """Expected core-seconds of an evaluation: loading and transferring the policy, about
+    3 microseconds a step at perfect lines, fewer steps under target noise, and drawing the
+    trajectories when asked (measured, see docs/reproduce.md)."""
+    share = EVAL_STEP_SHARE.get(config.rho, 0.15)
+    steps = config.runs * config.steps * share
+    return 0.04 + 3.1e-6 * steps + (0.4 if config.trajectories else 0.0)
 
 
 def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:

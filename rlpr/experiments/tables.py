@@ -13,8 +13,8 @@ from rlpr.experiments.plans import Plan
 from rlpr.experiments.sweep import job_dir
 from sim.atomic import atomic_write_bytes
 
-EVAL_COLUMNS = ("collision_rate", "mean_clearance", "middle_band_share", "mean_distance",
-                "mean_steps", "conf")
+EVAL_COLUMNS = ("collision_rate", "collisions_per_100m", "mean_clearance", "middle_band_share",
+                "mean_distance", "mean_steps", "conf")
 
 
 def write_csv(path: Path, header: list[str], rows: list[list[object]]) -> Path:
@@ -38,7 +38,8 @@ def copy_trajectories(results: list[EvalResult], out: Path, folder: Path,
             if picture.is_file():
                 tag = "perfect" if item.rho is None else f"rho{item.rho}"
                 series = re.sub(r"[^A-Za-z0-9-]", "", item.series)  # a safe file name
-                target = folder / f"{name}-trajectories-{item.method}-{series}-{tag}{suffix}"
+                stem = f"{name}-trajectories-{item.method}-{series}-{item.world}-{tag}"
+                target = folder / f"{stem}{suffix}"
                 atomic_write_bytes(target, picture.read_bytes())
                 copied.append(target)
     return copied

@@ -13,8 +13,9 @@ import numpy as np
 from rlpr.experiments.claims import Claim, status
 from rlpr.experiments.data import SMOOTH_BLOCKS, RunData, Stat, series_runs, smooth
 from rlpr.experiments.figures import plot_learning, save_both
-from rlpr.experiments.plans import STRESS_WORLD, Experiment, Plan, Scale, Series, Setup
+from rlpr.experiments.plans import Experiment, Plan, Scale, Series, Setup
 from rlpr.experiments.tables import write_csv
+from rlpr.experiments.worlds import OFFICE_LIKE
 
 TRANSFER_SOURCE = "source (office, tabular)"  # fig8's: at the reading's transfer_source_rho
 SCRATCH = "from scratch"
@@ -22,7 +23,7 @@ INITIALISED = "initialised from Q'"
 EARLY_EPISODES = 2_000  # [choice] "early on": the first 2,000 episodes in the target world
 SUCCESS_LEVEL = 0.8  # [choice] episodes to 80 % success (10-block moving mean)
 JUMP_BLOCKS = 5  # [choice] jump-start over the first 5 test blocks too
-TARGET_WORLD = STRESS_WORLD  # [choice] where the goal-directed learning runs
+TARGET_WORLD = OFFICE_LIKE[0]  # [choice] the unknown world of the goal-directed learning
 
 
 def transfer_init_plan(setup: Setup) -> Plan:

@@ -8,14 +8,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rlpr.experiments.claims import Claim
-from rlpr.experiments.plans import SOURCE_WORLD, STRESS_WORLD, Plan, Scale
+from rlpr.experiments.plans import Plan, Scale
 from rlpr.experiments.registry import EXPERIMENTS
 from rlpr.experiments.report.causes import cause
 from rlpr.experiments.report.measured import Diagnostics
 from rlpr.experiments.sweep import SweepResult
 from rlpr.experiments.transfer_init import TARGET_WORLD as LEARNING_WORLD
+from rlpr.experiments.worlds import OFFICE_LIKE, SOURCE_WORLD, STRESS_WORLD
 from rlpr.readings import DEFAULT_READING, Reading
-from sim.worldgen import OFFICE_LIKE
 
 NOT_FINISHED = "not finished"
 

@@ -12,9 +12,10 @@ import numpy as np
 
 from rlpr.diagnostics import Reliability, psi_r_reliability
 from rlpr.experiments.data import eval_results, is_complete
-from rlpr.experiments.plans import SOURCE_WORLD, Scale, series_key
+from rlpr.experiments.plans import Scale, series_key
 from rlpr.experiments.registry import plans
 from rlpr.experiments.sweep import job_dir
+from rlpr.experiments.worlds import SOURCE_WORLD
 from rlpr.kernels import rlpr_code
 from rlpr.readings import Reading, get_reading
 from rlpr.regions import Variant, num_bits
