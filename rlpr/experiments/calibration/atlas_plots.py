@@ -11,16 +11,7 @@ import numpy as np
 
 from rlpr.experiments.calibration.atlas import Row
 from rlpr.experiments.calibration.design import BASE, CONTINUOUS, OAT_LEVELS
-from rlpr.report import save_both
-
-
-def pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from rlpr.experiments.figures import pyplot, save_both
 
 
 @dataclass(frozen=True)

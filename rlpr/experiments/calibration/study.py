@@ -33,7 +33,7 @@ from rlpr.experiments.calibration.design import (
     screen_design,
 )
 from rlpr.experiments.calibration.jobs import KIND, CalibrationRun, calibration_job
-from rlpr.sweep import Job, job_key, read_done, run_sweep, write_json
+from rlpr.experiments.sweep import Job, job_key, read_done, run_sweep, write_json
 
 TARGET_SUCCESS = 0.95  # [paper] "up to rho = 20 a success rate of 95 % in tests"
 TARGET_COLLISIONS = 0.02  # "the agent navigates collision-free": at most 2 % of 1,000-step runs
@@ -182,7 +182,8 @@ def run_study(out: Path, executor: Executor | None, scale: StudyScale = FULL,
               progress: bool = True, runner: Runner | None = None) -> StudyResult:
     """Run (or resume) the whole study in ``out``; returns every rung's ranking and the winner.
 
-    ``runner`` runs a list of jobs (default: :func:`rlpr.sweep.run_sweep` on ``executor``).
+    ``runner`` runs a list of jobs (default: :func:`rlpr.experiments.sweep.run_sweep` on
+    ``executor``).
     """
     def run(jobs: list[Job]) -> None:
         if not jobs:
