@@ -51,6 +51,10 @@ BENCHMARKS: dict[str, Benchmark] = {
         lambda settings: __import__("app.web.benchmark", fromlist=["bench"]).bench(settings),
         "", "web visualiser: frames/s one client receives at full learning speed, slider-to-"
         "page latency in Chromium, 20 viewers (shared) and 20 tabs: frames/s and server cores"),
+    "frames": Benchmark(
+        lambda settings: __import__("app.web.bench_frames", fromlist=["bench"]).bench(settings),
+        "", "web visualiser: server microseconds per frame of each view (robot, trail, rays, "
+        "pieces, regions, chips, Q bars, ...) and of viser's sending, one tab at 50 steps/s"),
     "train": Benchmark(
         _training, "", "the whole training loop (sim, RLPR, learner, test blocks), office, "
         "GRLPR, 40,000 episodes (--quick: fewer, extrapolated)"),

@@ -99,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"the viewer needs the token too: open {url}?token={quote(token, safe='')}",
               flush=True)
     if settings.shared:
-        print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}")
+        print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}",
+              flush=True)
     if not args.no_browser and has_display():
         opened = url if token is None else f"{url}?token={quote(token, safe='')}"
         threading.Thread(target=_open_when_started, args=(server, opened), daemon=True).start()

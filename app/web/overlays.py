@@ -14,6 +14,7 @@ Every update sends only what changed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -66,7 +67,10 @@ class PerceptionView:
             "/perception/rays", empty, (0, 0, 0), thickness=0.04, visible=False)
         self.drawn_pieces = 0  # detected pieces in the last frame (what tests check)
 
-    def show(self, pose: tuple[float, float, float], obs: Observation | None) -> None:
+    def show(self, pose: tuple[float, float, float], obs: Observation | None,
+             lap: Callable[[str], None] = lambda _: None) -> None:
+        """Draw ``obs`` seen from ``pose``; ``lap("pieces")``, ``lap("rays")`` after each part
+        (app.web.framecost)."""
         if obs is None:
             self._pieces.visible = self._rays.visible = False
             self.drawn_pieces = 0
@@ -75,11 +79,13 @@ class PerceptionView:
         if len(obs.lines_world):
             self._pieces.points = segments_3d(obs.lines_world, _LINES_Z)
         self._pieces.visible = bool(len(obs.lines_world))
+        lap("pieces")
         rows, colours = ray_segments(np.asarray(pose[:2], float), obs)
         linear = np.array([line_colour((int(r), int(g), int(b))) for r, g, b in colours], np.uint8)
         self._rays.points = segments_3d(rows, _RAYS_Z)
         self._rays.colors = np.repeat(linear[:, None, :], 2, axis=1)
         self._rays.visible = True
+        lap("rays")
 
 
 def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:

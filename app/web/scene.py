@@ -195,8 +195,15 @@ class WorldScene:
 
     def show(self, pose: RobotPose, trail: np.ndarray) -> None:
         """Move the robot; ``trail`` (k, 2) is the episode's path so far."""
+        self.show_robot(pose)
+        self.show_trail(trail)
+
+    def show_robot(self, pose: RobotPose) -> None:
         self.robot.position = (pose.x, pose.y, 0.0)
         self.robot.wxyz = robot_wxyz(pose.theta)
+
+    def show_trail(self, trail: np.ndarray) -> None:
+        """``trail`` (k, 2) is the episode's path so far."""
         segments = trail_segments(trail, _TRAIL_Z)
         if len(segments):
             self._trail.points = segments

@@ -111,6 +111,7 @@ class Frame:
     heat: np.ndarray | None = field(default=None, repr=False)  # (m, 3) x, y, trace value
     q_map: QMap | None = field(default=None, repr=False)  # only when it changed
     view: SetView = field(default_factory=SetView)  # which teaching views are on
+    build_ns: int = 0  # building this frame in the session thread took this long
 
 
 Publisher = Callable[[Frame], None]
@@ -398,6 +399,7 @@ class Session:
         self._map_stamp, self._map_time, self._map_sent = stamp, now, False
 
     def _frame(self, state: SessionState) -> Frame:
+        start = time.thread_time_ns()
         learner = self._learner
         fine, coarse = learner.current_q()
         self._refresh_q_map()
@@ -410,7 +412,7 @@ class Session:
             rlpr=learner.current_rlpr(), q_fine=fine, q_coarse=coarse,
             grlpr=learner.agent.learn.grlpr, last=learner.last,
             heat=learner.trace_heat() if self._view.traces else None, q_map=q_map,
-            view=self._view,
+            view=self._view, build_ns=time.thread_time_ns() - start,
         )
 
     def _emit_frame(self) -> None:

@@ -9,6 +9,7 @@ what changed is sent.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
@@ -17,12 +18,17 @@ import numpy as np
 import viser
 
 from app.web.controller import CurvePoint, TrainingListener, TransferResult
+from app.web.framecost import FrameCosts
 from app.web.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
 from app.web.panels import bits_html, learning_markdown, legend_html, q_bars_html
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
 from sim.config import SimConfig
+
+
+def _no_lap(_: str) -> None:
+    pass
 
 
 def status_markdown(state: SessionState) -> str:
@@ -59,6 +65,7 @@ class InfoPanel(TrainingListener):
                  *, order: float = 0.5) -> None:
         self._last: dict[str, str] = {}
         self._lock = threading.Lock()
+        self.costs = FrameCosts()  # the curve's updates (the view's laps share it)
         self._folder = gui.add_folder("What the robot sees", order=order)
         with self._folder:
             self.status = gui.add_markdown("connecting…")
@@ -95,22 +102,27 @@ class InfoPanel(TrainingListener):
             handle.content = content
             self._last[key] = content
 
-    def show(self, frame: Frame) -> None:
+    def show(self, frame: Frame, costs: FrameCosts | None = None) -> None:
+        lap = costs.lap if costs is not None else _no_lap
         state = frame.state
         if frame.world is not self._world:
             self._world = frame.world
             self.legend.content = legend_html(frame.world.arrays.landmarks, state.sim.num_actions)
         self._set("status", self.status, status_markdown(state))
+        lap("status")
         landmarks = () if frame.observation is None else tuple(frame.observation.landmarks)
         self._set("bits", self.bits, bits_html(frame.variant, frame.rlpr, landmarks))
+        lap("chips")
         last = frame.last
         action = None if last is None else last.action
         self._set("q", self.q_bars, q_bars_html(frame.q_fine, frame.q_coarse, grlpr=frame.grlpr,
                                                 action=action,
                                                 explored=bool(last and last.explored)))
+        lap("q_bars")
         self._set("learning", self.learning, learning_markdown(
             0.0 if last is None else last.td_error, 0 if last is None else last.traces,
             state.learning, state.observations))
+        lap("learning")
 
     # --- TrainingListener (called from job threads; viser setters are thread-safe) ----
     def training_progress(self, fraction: float, message: str) -> None:
@@ -120,6 +132,7 @@ class InfoPanel(TrainingListener):
             self.training.content = message
 
     def training_curve(self, points: list[CurvePoint]) -> None:
+        start = time.thread_time_ns()
         with self._lock:
             self.curve.data = (
                 np.array([p.episode for p in points], float),
@@ -132,6 +145,7 @@ class InfoPanel(TrainingListener):
                 f"{last.episode} episodes: success **{last.success_rate:.0%}**, "
                 f"collisions **{last.collision_rate:.0%}** ({len(points)} test blocks)")
             self.progress.visible = True
+        self.costs.add("curve", time.thread_time_ns() - start)
 
     def show_transfer(self, result: TransferResult | str) -> None:
         if isinstance(result, str):
@@ -165,6 +179,7 @@ class SessionView:
         self.q_map = QMapView(scene)
         self.traces = TraceView(scene)
         self.info = InfoPanel(gui, world, config)
+        self.costs = self.info.costs  # what each view costs per frame (app.web.framecost)
         self.followers: list[Callable[[SessionState], None]] = []  # e.g. a control panel
         self._atomic = atomic
         self._flush = flush
@@ -172,21 +187,31 @@ class SessionView:
 
     def publish(self, frame: Frame) -> None:
         x, y, theta = frame.state.pose
-        options = self.options
+        options, costs = self.options, self.costs
+        costs.add("frame", frame.build_ns)
+        costs.start()
         with self._atomic():
             if frame.world is not self.world.world:
                 self.world.set_world(frame.world)
                 if self._on_world is not None:
                     self._on_world(frame.world)
-            self.world.show(RobotPose(x, y, theta), frame.trail)
-            self.perception.show((x, y, theta), frame.observation)
+            self.world.show_robot(RobotPose(x, y, theta))
+            costs.lap("robot")
+            self.world.show_trail(frame.trail)
+            costs.lap("trail")
+            self.perception.show((x, y, theta), frame.observation, costs.lap)
             self.regions.set_visible(options.regions, options.region_labels)
             self.regions.show(frame.variant, frame.rlpr)
+            costs.lap("regions")
             self.q_map.show(frame.q_map, frame.view.q_map, options.q_map_quantity)
+            costs.lap("q_map")
             self.traces.show(frame.heat)
-            self.info.show(frame)
+            costs.lap("traces")
+            self.info.show(frame, costs)
             for follow in list(self.followers):
                 follow(frame.state)
+            costs.lap("controls")
         # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
         # window (frames are already limited to the session's frame rate).
         self._flush()
+        costs.end()
