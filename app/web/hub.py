@@ -23,6 +23,7 @@ from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
 from app.web.controls import ControlPanel
+from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
 from app.web.learner import NEAR_DEPTH
 from app.web.scene import configure_viewer_camera, fit_camera
@@ -78,6 +79,7 @@ class SessionHub:
         self._sessions: dict[str, Session] = {}
         self._views: dict[str, tuple[SessionView, SessionController]] = {}
         self._seeds = itertools.count(settings.seed)
+        self.clock = FrameClock(settings.frame_rate)  # fair turns, one rate for all sessions
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._presenter: int | None = None
@@ -135,9 +137,7 @@ class SessionHub:
             self.jobs.close()
 
     def _new_session(self, session_id: str) -> Session:
-        return Session(
-            session_id, self._world, seed=next(self._seeds), frame_rate=self._settings.frame_rate
-        )
+        return Session(session_id, self._world, seed=next(self._seeds), clock=self.clock)
 
     def _attach(self, session: Session, scene: viser.SceneApi, gui: viser.GuiApi,
                 atomic: Callable[[], object], flush: Callable[[], None],

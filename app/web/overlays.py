@@ -83,8 +83,9 @@ class PerceptionView:
         rows, colours = ray_segments(np.asarray(pose[:2], float), obs)
         linear = np.array([line_colour((int(r), int(g), int(b))) for r, g, b in colours], np.uint8)
         self._rays.points = segments_3d(rows, _RAYS_Z)
-        self._rays.colors = np.repeat(linear[:, None, :], 2, axis=1)
-        self._rays.visible = True
+        self._rays.colors = np.repeat(linear[:, None, :], 2, axis=1)  # viser skips equal ones
+        if not self._rays.visible:
+            self._rays.visible = True
         lap("rays")
 
 
@@ -110,6 +111,7 @@ class RegionsView:
         self._nodes: list[viser.SceneNodeHandle] = []
         self._meshes: dict[str, viser.MeshHandle] = {}
         self._lit: set[str] | None = None
+        self._shown: tuple[Variant, int] | None = None  # what the last show() drew
         self._edges_on: list[int] | None = None
         self.visible = True
         self.labels = True
@@ -153,8 +155,11 @@ class RegionsView:
             is_label = isinstance(node, viser.LabelHandle)
             node.visible = visible and (labels or not is_label)
         self._edges_on = None  # redo the lit edges
+        self._shown = None
 
     def show(self, variant: Variant, rlpr: int) -> None:
+        if (variant, rlpr) == self._shown:
+            return  # most frames: the same psi_r as the last one
         if variant != self.variant:
             self._build(variant)
         lit, edges = lit_regions(variant, rlpr)
@@ -172,6 +177,7 @@ class RegionsView:
                 self._edge_lit.points = segments_3d(self._edges[edges], _EDGE_Z + 0.002)
             self._edge_lit.visible = bool(edges) and self.visible
             self._edges_on = edges
+        self._shown = (variant, rlpr)
 
     @property
     def lit(self) -> set[str]:

@@ -7,6 +7,7 @@ everything drawn in robot coordinates (rays, RLPR regions) is a child of ``/robo
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -44,6 +45,7 @@ def landmark_colour(landmark: int) -> tuple[int, int, int]:
     return LANDMARK_COLOURS[landmark % len(LANDMARK_COLOURS)]
 
 
+@functools.cache  # a handful of palette colours, asked for every frame (rays)
 def line_colour(srgb: tuple[int, int, int]) -> tuple[int, int, int]:
     """The value to give viser's line segments so they show ``srgb`` on screen (viser
     treats line colours as linear and brightens them by the sRGB transfer curve)."""

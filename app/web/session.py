@@ -37,6 +37,7 @@ from app.web.commands import (
     SetWorld,
     Step,
 )
+from app.web.frameclock import FrameClock
 from app.web.learner import Learner, policy_kind
 from app.web.qmap import QMap, compute_q_map
 from app.web.worlds import WorldView
@@ -82,6 +83,7 @@ class SessionState(BaseModel):
     playing: bool
     steps_per_second: float | None
     frames: int  # visual frames published
+    frame_rate: float  # frames/s the server gives every session now (less when it is busy)
     learning: bool  # learn mode (epsilon-greedy, updates) or greedy test mode
     variant: str
     policy: str  # where the table came from ("new learner", "trained 200 episodes", ...)
@@ -112,6 +114,8 @@ class Frame:
     q_map: QMap | None = field(default=None, repr=False)  # only when it changed
     view: SetView = field(default_factory=SetView)  # which teaching views are on
     build_ns: int = 0  # building this frame in the session thread took this long
+    rate: float = 30.0  # frames/s the frame clock gives every session now
+    reduced: bool = False  # the clock gives less than its full rate (the server is busy)
 
 
 Publisher = Callable[[Frame], None]
@@ -131,13 +135,17 @@ class Session:
         seed: int = 0,
         frame_rate: float = 30.0,
         publish: Publisher | None = None,
+        clock: FrameClock | None = None,
     ) -> None:
+        """``clock``: the frame clock this session paints through, shared by every session
+        of the process (fair turns, one rate for all); by default one of its own at
+        ``frame_rate``."""
         self.id = session_id
         self._seed = seed
         self._learner = Learner.create(world, config or SimConfig(), learn or LearnConfig(),
                                        variant=variant, seed=seed)
         self._publish = publish
-        self._frame_interval = 1.0 / frame_rate
+        self._clock = clock or FrameClock(frame_rate)
         self._queue: queue.Queue[tuple[Command, Future[SessionState]] | None] = queue.Queue()
         self._lock = threading.Lock()
         self._closed = False
@@ -221,20 +229,26 @@ class Session:
             if self._playing:
                 dirty |= self._play(next_frame)
             now = time.monotonic()
-            if dirty and now >= next_frame:
-                self._emit_frame()
-                next_frame, dirty = now + self._frame_interval, False
+            if dirty and now >= next_frame and self._queue.empty():
+                started = self._emit_frame(due=max(next_frame, now))
+                next_frame, dirty = started + self._clock.interval, False
         self._cancel_pending()
 
     def _wait_time(self, now: float, next_frame: float, dirty: bool) -> float:
+        """Until the next command, frame or step. At a finite speed, steps that fall due
+        before the next frame wait for it and are taken together (a frame shows them all at
+        once anyway; the step count follows the wall clock all the same): one wake-up per
+        frame, not one per step."""
         waits = [1.0]
+        frame_wait = next_frame - now
         if dirty:
-            waits.append(next_frame - now)
+            waits.append(frame_wait)
         if self._playing:
             if self._speed is None:
                 waits.append(_YIELD_SECONDS)
             else:
-                waits.append(self._play_origin + (self._play_done + 1) / self._speed - now)
+                step_wait = self._play_origin + (self._play_done + 1) / self._speed - now
+                waits.append(max(step_wait, frame_wait))
         return max(0.0, min(waits))
 
     def _apply(self, command: Command, future: Future[SessionState]) -> bool:
@@ -333,7 +347,9 @@ class Session:
                 taken += 1
             return taken > 0
         due = int((start - self._play_origin) * self._speed) - self._play_done
-        if due > max(1, self._speed * 0.25):  # fell behind (slow sim): don't try to catch up
+        # fell behind (a slow simulation, a starved thread): don't try to catch up; steps
+        # wait up to a frame interval by design (see _wait_time)
+        if due > max(1, self._speed * max(0.25, 2 * self._clock.interval)):
             self._restart_clock()
             due = 1
         for _ in range(due):
@@ -371,6 +387,7 @@ class Session:
             playing=self._playing,
             steps_per_second=self._speed,
             frames=self._frames,
+            frame_rate=round(self._clock.rate, 1),
             learning=agent.learning,
             variant=learner.variant,
             policy=learner.label,
@@ -413,19 +430,30 @@ class Session:
             grlpr=learner.agent.learn.grlpr, last=learner.last,
             heat=learner.trace_heat() if self._view.traces else None, q_map=q_map,
             view=self._view, build_ns=time.thread_time_ns() - start,
+            rate=self._clock.rate, reduced=self._clock.reduced,
         )
 
-    def _emit_frame(self) -> None:
-        self._frames += 1
-        state = self._snapshot()
-        with self._lock:
-            self._state = state
-        if self._publish is None:
-            return
-        try:
-            self._publish(self._frame(state))
-        except Exception:
-            log.exception("session %s: publishing a frame failed", self.id)
+    def _emit_frame(self, due: float) -> float:
+        """Paint a frame in this session's turn of the frame clock (``due``: when it was due);
+        returns when the turn began."""
+        started = due
+
+        def draw() -> None:
+            nonlocal started
+            started = time.monotonic()
+            self._frames += 1
+            state = self._snapshot()
+            with self._lock:
+                self._state = state
+            if self._publish is None:
+                return
+            try:
+                self._publish(self._frame(state))
+            except Exception:
+                log.exception("session %s: publishing a frame failed", self.id)
+
+        self._clock.paint(due, draw)
+        return started
 
     def _cancel_pending(self) -> None:
         while True:

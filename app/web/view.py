@@ -49,6 +49,14 @@ def status_markdown(state: SessionState) -> str:
     )
 
 
+def rate_markdown(rate: float, reduced: bool) -> str:
+    """The panel's note when the server gives every tab fewer frames than it would like."""
+    if not reduced:
+        return ""
+    return (f"**Reduced frame rate**: the server is busy, so every tab gets about "
+            f"**{max(1, round(rate))} frames/s**; learning goes on at its own speed.")
+
+
 @dataclass
 class ViewOptions:
     """Client-side choices (no session work): set from GUI callbacks, read per frame."""
@@ -64,11 +72,13 @@ class InfoPanel(TrainingListener):
     def __init__(self, gui: viser.GuiApi, world: WorldView, config: SimConfig,
                  *, order: float = 0.5) -> None:
         self._last: dict[str, str] = {}
+        self._inputs: dict[str, object] = {}
         self._lock = threading.Lock()
         self.costs = FrameCosts()  # the curve's updates (the view's laps share it)
         self._folder = gui.add_folder("What the robot sees", order=order)
         with self._folder:
             self.status = gui.add_markdown("connecting…")
+            self.rate_note = gui.add_markdown("", visible=False)
             self.bits = gui.add_html("")
             self.q_bars = gui.add_html("")
             self.learning = gui.add_markdown("")
@@ -102,6 +112,14 @@ class InfoPanel(TrainingListener):
             handle.content = content
             self._last[key] = content
 
+    def _changed(self, key: str, inputs: object) -> bool:
+        """Whether ``inputs`` of a panel part differ from the last frame's (else its HTML
+        is not even built)."""
+        if self._inputs.get(key) == inputs:
+            return False
+        self._inputs[key] = inputs
+        return True
+
     def show(self, frame: Frame, costs: FrameCosts | None = None) -> None:
         lap = costs.lap if costs is not None else _no_lap
         state = frame.state
@@ -109,20 +127,34 @@ class InfoPanel(TrainingListener):
             self._world = frame.world
             self.legend.content = legend_html(frame.world.arrays.landmarks, state.sim.num_actions)
         self._set("status", self.status, status_markdown(state))
+        self._show_rate(frame)
         lap("status")
         landmarks = () if frame.observation is None else tuple(frame.observation.landmarks)
-        self._set("bits", self.bits, bits_html(frame.variant, frame.rlpr, landmarks))
+        if self._changed("bits", (frame.variant, frame.rlpr, landmarks)):
+            self._set("bits", self.bits, bits_html(frame.variant, frame.rlpr, landmarks))
         lap("chips")
         last = frame.last
         action = None if last is None else last.action
-        self._set("q", self.q_bars, q_bars_html(frame.q_fine, frame.q_coarse, grlpr=frame.grlpr,
-                                                action=action,
-                                                explored=bool(last and last.explored)))
+        explored = bool(last and last.explored)
+        # the bars print three decimals: values equal to those draw the same
+        shown = (np.round(frame.q_fine, 3).tobytes(), np.round(frame.q_coarse, 3).tobytes(),
+                 frame.grlpr, action, explored)
+        if self._changed("q", shown):
+            self._set("q", self.q_bars, q_bars_html(frame.q_fine, frame.q_coarse,
+                                                    grlpr=frame.grlpr, action=action,
+                                                    explored=explored))
         lap("q_bars")
         self._set("learning", self.learning, learning_markdown(
             0.0 if last is None else last.td_error, 0 if last is None else last.traces,
             state.learning, state.observations))
         lap("learning")
+
+    def _show_rate(self, frame: Frame) -> None:
+        note = rate_markdown(frame.rate, frame.reduced)
+        if self._last.get("rate") != note:
+            self.rate_note.content = note or " "
+            self.rate_note.visible = bool(note)
+            self._last["rate"] = note
 
     # --- TrainingListener (called from job threads; viser setters are thread-safe) ----
     def training_progress(self, fraction: float, message: str) -> None:
