@@ -18,16 +18,24 @@ them to 4xx answers, the CLI prints them.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
 import threading
 import zipfile
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import platformdirs
+
+try:
+    import fcntl
+except ImportError:  # Windows
+    fcntl = None  # type: ignore[assignment]
 
 from rlpr.policy import atomic_write_bytes, load_policy
 from rlpr.runs import read_config, read_curves
@@ -140,7 +148,9 @@ class RunDetail:
 
 
 class Storage:
-    """One data folder. Thread-safe: check-then-write steps hold a lock."""
+    """One data folder. Safe from several threads and several processes (the workers of
+    ``rlpr-lab serve --workers``): check-then-write steps hold a thread lock and an
+    exclusive ``flock`` on ``DATA_DIR/.lock``; every write is atomic."""
 
     def __init__(self, root: Path, builtin_worlds: Path = WORLDS_DIR) -> None:
         self.root = Path(root)
@@ -150,6 +160,21 @@ class Storage:
         # loads a file again only when it has changed
         self._policy_cache: dict[Path, tuple[tuple[int, int, int], PolicyKind | None,
                                              dict[str, Any], str | None]] = {}
+
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """The lock of check-then-write steps, across threads and processes."""
+        with self._lock:
+            if fcntl is None:  # no flock (Windows): one process only
+                yield
+                return
+            self.root.mkdir(parents=True, exist_ok=True)
+            with (self.root / ".lock").open("a") as handle:
+                fcntl.flock(handle, fcntl.LOCK_EX)
+                try:
+                    yield
+                finally:
+                    fcntl.flock(handle, fcntl.LOCK_UN)
 
     @property
     def worlds_dir(self) -> Path:
@@ -216,7 +241,7 @@ class Storage:
                         "save yours under another name")
         path = self.worlds_dir / f"{name}.json"
         data = (world.model_dump_json(indent=2) + "\n").encode()
-        with self._lock:
+        with self._writing():
             existed = path.is_file()
             if create and existed:
                 raise AlreadyExists(f"world {name!r} exists already; PUT /api/worlds/{name} "
@@ -228,7 +253,7 @@ class Storage:
         entry = self.find_world(name)
         if entry.origin == "built-in":
             raise ReadOnly(f"world {name!r} is a built-in world and cannot be deleted")
-        with self._lock:
+        with self._writing():
             _unlink(entry.path, f"world {name!r}")
 
     def world_source(self, name_or_path: str) -> str:
@@ -291,14 +316,14 @@ class Storage:
         if create and path.is_file():
             raise AlreadyExists(f"policy {name!r} exists already; PUT replaces it")
         self.policies_dir.mkdir(parents=True, exist_ok=True)
-        staged = self.policies_dir / f".upload-{name}-{threading.get_ident()}.tmp"
+        staged = self.policies_dir / f".upload-{name}-{os.getpid()}-{threading.get_ident()}.tmp"
         try:
             atomic_write_bytes(staged, data)
             try:
                 kind, meta = _load_policy_file(staged)
             except InvalidContent as error:
                 raise InvalidContent(str(error).replace(str(staged), f"policy {name!r}")) from None
-            with self._lock:
+            with self._writing():
                 existed = path.is_file()
                 if create and existed:
                     raise AlreadyExists(f"policy {name!r} exists already; PUT replaces it")
@@ -312,7 +337,7 @@ class Storage:
 
     def delete_policy(self, name: str) -> None:
         path = self.find_policy(name)
-        with self._lock:
+        with self._writing():
             _unlink(path, f"policy {name!r}")
 
     # --- runs ------------------------------------------------------------------------------

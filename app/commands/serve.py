@@ -36,7 +36,12 @@ def register(subparsers: Any) -> None:
         help="token that API writes (POST/PUT/DELETE) need as 'Authorization: Bearer TOKEN', "
         "and the viewer as /?token=TOKEN; generated and printed when --host is not a "
         "loopback address")
-    add("--shared", action="store_true", help="one presenter session shown to every tab")
+    add("--shared", action="store_true", help="one presenter session shown to every tab "
+        "(always in one process: --workers does not apply)")
+    add("--workers", type=int, default=1, metavar="N",
+        help="spread the tabs' sessions over N processes behind the one port, each tab on "
+        "one process for its lifetime (default: 1, one process; for a class, the number of "
+        "cores)")
     add("--no-browser", action="store_true", help="do not open a browser")
     parser.set_defaults(run=run)
 
@@ -82,9 +87,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--token: expected 1 to 256 ASCII characters")
     if token is None and not is_loopback(args.host):
         token = secrets.token_urlsafe(16)
+    if not 1 <= args.workers <= 64:
+        raise UserError(f"--workers: expected 1..64, got {args.workers}")
     settings = WebSettings(
         world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
-        shared=args.shared, api_token=token,
+        shared=args.shared, api_token=token, workers=args.workers,
     )
     try:
         app = create_app(settings)
@@ -98,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"API writes need the header 'Authorization: Bearer {token}'", flush=True)
         print(f"the viewer needs the token too: open {url}?token={quote(token, safe='')}",
               flush=True)
+    if settings.workers > 1:
+        print(f"{'shared mode runs in one process' if settings.shared else ''}"
+              f"{'' if settings.shared else f'{settings.workers} worker processes'}", flush=True)
     if settings.shared:
         print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}",
               flush=True)

@@ -13,9 +13,9 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import WriteAccess
 from app.api.guard import media_type
-from app.web.context import Context
+from app.web.context import Context, SessionLike
 from app.web.jobs import JobInfo
-from app.web.session import Command, Pause, Play, Reset, Session, SessionState, SetSpeed, Step
+from app.web.session import Command, Pause, Play, Reset, SessionState, SetSpeed, Step
 
 router = APIRouter(prefix="/api")
 COMMAND_TIMEOUT = 10.0
@@ -71,7 +71,7 @@ def sessions(context: Context) -> list[SessionState]:
     return [session.state for session in context.hub.sessions()]
 
 
-def _session(context: Context, session_id: str) -> Session:
+def _session(context: Context, session_id: str) -> SessionLike:
     session = context.hub.get(session_id)
     if session is None:
         raise HTTPException(404, f"no session {session_id!r}")

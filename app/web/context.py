@@ -3,29 +3,72 @@ folder."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Protocol
 
 import viser
 from fastapi import Depends, Request
 
 from app.storage import Storage
+from app.web.commands import Command
 from app.web.editor import EditorRegistry
-from app.web.hub import SessionHub
-from app.web.jobs import JobPool
+from app.web.jobs import JobInfo
+from app.web.session import SessionState
 from app.web.settings import WebSettings
 from app.web.worlds import WorldView
+
+
+class SessionLike(Protocol):
+    """What request handlers use of a session: a :class:`~app.web.session.Session` here,
+    or one in a worker process (:class:`app.web.workers.RemoteSession`)."""
+
+    id: str
+
+    @property
+    def state(self) -> SessionState: ...
+
+    def send(self, command: Command) -> Future[SessionState]: ...
+
+
+class Sessions(Protocol):
+    """The session registry: :class:`app.web.hub.SessionHub`, or every worker's."""
+
+    def sessions(self) -> Sequence[SessionLike]: ...
+    def get(self, session_id: str) -> SessionLike | None: ...
+    def close(self) -> None: ...
+
+
+class Jobs(Protocol):
+    def jobs(self) -> list[JobInfo]: ...
+    def close(self) -> None: ...
 
 
 @dataclass
 class WebContext:
     settings: WebSettings
     world: WorldView
-    viser_server: viser.ViserServer
-    hub: SessionHub
-    jobs: JobPool
+    viser_server: viser.ViserServer | None  # None in the front of --workers N
+    hub: Sessions
+    jobs: Jobs
     storage: Storage | None = None  # the one the REST API uses (app.state.api.storage)
     editors: EditorRegistry | None = None  # the world editor of every tab
+    route: Callable[[], AbstractContextManager[int]] | None = None
+    """The viser port a new viewer websocket goes to, held while it is open (None: this
+    process's own viser server)."""
+
+    @contextlib.contextmanager
+    def viewer_port(self) -> Iterator[int]:
+        if self.route is not None:
+            with self.route() as port:
+                yield port
+        elif self.viser_server is not None:
+            yield self.viser_server.get_port()
+        else:
+            raise RuntimeError("no viewer backend")
 
 
 def get_context(request: Request) -> WebContext:

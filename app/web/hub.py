@@ -60,13 +60,15 @@ class SessionHub:
         self, server: viser.ViserServer, world: WorldView, settings: WebSettings,
         *, jobs: JobPool | None = None,
         on_session_closed: Callable[[str], object] | None = None,
-        storage: Storage | None = None,
+        storage: Storage | None = None, tab_prefix: str = "tab-",
     ) -> None:
         """``on_session_closed(session_id)`` runs after a tab's session is freed (the app
         cancels that session's background jobs there). ``jobs`` runs background training;
         without it, the pool whose ``cancel_owner`` is ``on_session_closed``, else a pool
         of the hub's own. ``storage`` is the app's data folder (the REST API's, so both
-        share one lock); without it, one on ``settings.data_dir``."""
+        share one lock); without it, one on ``settings.data_dir``. A tab's session is
+        ``<tab_prefix><client id>`` (a worker process of ``--workers`` adds its number)."""
+        self._tab_prefix = tab_prefix
         self._server = server
         self.storage = storage or Storage(settings.data_dir or default_data_dir())
         self._on_session_closed = on_session_closed
@@ -173,7 +175,7 @@ class SessionHub:
         if self._settings.shared:
             self._disconnect_shared(client)
             return
-        session_id = f"tab-{client.client_id}"
+        session_id = f"{self._tab_prefix}{client.client_id}"
         with self._lock:
             self._tabs.discard(client.client_id)
             session = self._sessions.pop(session_id, None)
@@ -198,7 +200,7 @@ class SessionHub:
                 "are in use, so this tab has none. Close another tab, or reload this one "
                 "later.", order=-1)
             return
-        session = self._new_session(f"tab-{client.client_id}")
+        session = self._new_session(f"{self._tab_prefix}{client.client_id}")
         view, controller = self._attach(
             session, client.scene, client.gui, client.atomic, client.flush,
             lambda w: fit_camera(client.camera, w.arrays.bounds))

@@ -117,12 +117,15 @@ class Job(Generic[T]):
 class JobPool:
     """At most ``max_workers`` jobs at once, at most ``max_queued`` waiting."""
 
-    def __init__(self, max_workers: int, *, max_queued: int = 64) -> None:
+    def __init__(self, max_workers: int, *, max_queued: int = 64, first_id: int = 1,
+                 id_step: int = 1) -> None:
+        """Job ids are ``first_id, first_id + id_step, ...`` (several pools, one per worker
+        process of ``rlpr-lab serve --workers``, never share one)."""
         if max_workers < 1:
             raise ValueError(f"max_workers: expected >= 1, got {max_workers}")
         self.max_workers = max_workers
         self.max_queued = max_queued
-        self._ids = itertools.count(1)
+        self._ids = itertools.count(first_id, id_step)
         self._condition = threading.Condition()
         self._queue: deque[Job[Any]] = deque()
         self._running: list[Job[Any]] = []

@@ -6,10 +6,12 @@ viser starts (on an internal loopback port) when the app's lifespan starts and s
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import io
 import logging
-from collections.abc import AsyncIterator
+import warnings
+from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -38,34 +40,58 @@ log = logging.getLogger(__name__)
 STATIC_DIR = REPO_ROOT / "static"
 
 
-def start_context(settings: WebSettings, world: WorldView,
-                  storage: Storage | None = None) -> WebContext:
+def start_context(settings: WebSettings, world: WorldView, storage: Storage | None = None, *,
+                  tab_prefix: str = "tab-", job_ids: tuple[int, int] = (1, 1),
+                  on_worlds_saved: Callable[[list[str]], object] | None = None) -> WebContext:
     """Start viser on a free loopback port and wire the session hub to it; ``storage`` is
-    the app's data folder (the REST API's), by default one on ``settings.data_dir``."""
+    the app's data folder (the REST API's), by default one on ``settings.data_dir``.
+    ``tab_prefix``, ``job_ids`` (first id, step) and ``on_worlds_saved`` are for a worker
+    process of ``--workers`` (:mod:`app.web.worker`)."""
     storage = storage or Storage(settings.data_dir or default_data_dir())
+    # A frame painted while its tab closes (between viser closing the connection and the hub
+    # closing the session) is dropped by viser, which warns once per tab: expected, harmless.
+    warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     # viser always prints a banner with its internal port; people must use the public one.
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
     configure_viewer(server, world.arrays.bounds)
-    jobs = JobPool(settings.max_jobs)
+    jobs = JobPool(settings.max_jobs, first_id=job_ids[0], id_step=job_ids[1])
     hub = SessionHub(server, world, settings, jobs=jobs, on_session_closed=jobs.cancel_owner,
-                     storage=storage)
+                     storage=storage, tab_prefix=tab_prefix)
+
+    def worlds_saved(_name: str) -> None:
+        names = all_world_names(storage)
+        hub.refresh_worlds(names)
+        if on_worlds_saved is not None:
+            on_worlds_saved(names)
+
     server.on_client_connect(hub.on_connect)
     server.on_client_disconnect(hub.on_disconnect)
     # the world editor follows the API's write rules: the token where writes need one, and
     # no saving at all on a network address without a token
     editors = attach_editor(server, storage,
-                  on_saved=lambda _name: hub.refresh_worlds(all_world_names(storage)),
+                  on_saved=worlds_saved,
                   write_token=settings.api_token,
                   read_only=settings.api_token is None and not is_loopback(settings.host))
     return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs,
                       storage=storage, editors=editors)
 
 
+def start_workers(settings: WebSettings, world: WorldView, storage: Storage) -> WebContext:
+    """The front of ``--workers N``: N worker processes, each with its own viser server and
+    sessions (:mod:`app.web.workers`)."""
+    from app.web.workers import WorkerHub, WorkerJobs, WorkerPool
+
+    pool = WorkerPool(settings)
+    return WebContext(settings=settings, world=world, viser_server=None, hub=WorkerHub(pool),
+                      jobs=WorkerJobs(pool), storage=storage, route=pool.route)
+
+
 def stop_context(context: WebContext) -> None:
     context.hub.close()
     context.jobs.close()
-    context.viser_server.stop()
+    if context.viser_server is not None:
+        context.viser_server.stop()
 
 
 def create_app(settings: WebSettings) -> FastAPI:
@@ -75,7 +101,10 @@ def create_app(settings: WebSettings) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        context = start_context(settings, world, storage)
+        if settings.workers > 1 and not settings.shared:
+            context = await asyncio.to_thread(start_workers, settings, world, storage)
+        else:
+            context = start_context(settings, world, storage)
         app.state.context = context
         try:
             yield
@@ -101,7 +130,7 @@ def create_app(settings: WebSettings) -> FastAPI:
     app.include_router(api.router)
     for router in routers:
         app.include_router(router)
-    app.include_router(viewer_router(lambda: _internal_port(app), access))
+    app.include_router(viewer_router(lambda: _context(app).viewer_port(), access))
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/", include_in_schema=False)
@@ -111,8 +140,8 @@ def create_app(settings: WebSettings) -> FastAPI:
     return app
 
 
-def _internal_port(app: FastAPI) -> int:
+def _context(app: FastAPI) -> WebContext:
     context: WebContext | None = getattr(app.state, "context", None)
     if context is None:
         raise RuntimeError("viewer backend not started")
-    return context.viser_server.get_port()
+    return context

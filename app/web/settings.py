@@ -53,3 +53,8 @@ class WebSettings(BaseModel):
         30.0, gt=0, le=60, description="Most visual frames a session sends per second."
     )
     seed: int = Field(0, ge=0, description="Seed of the first session; later ones count up.")
+    workers: int = Field(
+        1, ge=1, le=64, description="Processes the tabs' sessions are spread over (each with "
+        "its own viser server) behind the one public port; 1 = everything in one process. "
+        "Shared mode always runs in one process.",
+    )

@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from functools import cache
 from pathlib import Path
 
@@ -35,10 +36,11 @@ def _viewer_index() -> bytes:
     return (VISER_BUILD_DIR / "index.html").read_bytes()
 
 
-def viewer_router(internal_port: Callable[[], int],
+def viewer_router(viser_port: Callable[[], AbstractContextManager[int]],
                   access: ViewerAccess | None = None) -> APIRouter:
-    """Routes for the viewer page and its websocket; ``internal_port()`` gives viser's port;
-    ``access`` decides who may open them (None: anyone)."""
+    """Routes for the viewer page and its websocket; ``with viser_port() as port`` gives the
+    viser port a websocket is relayed to while it is open (one of several workers' with
+    ``--workers``); ``access`` decides who may open them (None: anyone)."""
     router = APIRouter(include_in_schema=False)
 
     @router.get("/viewer")
@@ -57,7 +59,8 @@ def viewer_router(internal_port: Callable[[], int],
         if reason is not None:
             await websocket.close(code=1008, reason=reason)
             return
-        await forward_websocket(websocket, f"ws://127.0.0.1:{internal_port()}")
+        with viser_port() as port:
+            await forward_websocket(websocket, f"ws://127.0.0.1:{port}")
 
     router.add_api_websocket_route("/viewer", proxy)
     router.add_api_websocket_route("/viewer/", proxy)

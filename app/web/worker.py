@@ -1,0 +1,133 @@
+"""One worker process of ``rlpr-lab serve --workers N``: its own viser server, sessions, jobs.
+
+The front process (:mod:`app.web.workers`) starts each worker with
+:func:`run_worker` and talks to it over one pipe. The worker starts
+what a single-process server starts (:func:`app.web.main.start_context`: viser on a loopback
+port, the session hub, the job pool, the world editor) and answers the front's requests:
+
+=================  =======================================  ===============================
+request            arguments                                answer
+=================  =======================================  ===============================
+``sessions``                                                ``list[SessionState]``
+``state``          session id                               ``SessionState | None``
+``command``        session id, :mod:`app.web.commands` one   ``SessionState`` (or an error)
+``jobs``                                                    ``list[JobInfo]``
+``refresh_worlds`` world names                              ``None``
+``stop``                                                    ``None``, then the worker ends
+=================  =======================================  ===============================
+
+The front starts it as ``python -m app.web.worker FD INDEX COUNT`` (FD: its end of a socket
+pair, wrapped as a :class:`multiprocessing.connection.Connection`) and sends the settings
+first. A request is ``(id, name, args)``; the answer ``(id, "ok" | "cancelled" | "missing" |
+"timeout" | "error", value)``. Unasked, the worker sends ``(None, "ready", viser_port)`` once
+started and ``(None, "worlds_saved", names)`` after its editor saved a world (the front then
+tells the other workers). Requests are served in a small thread pool, so a command waiting
+for its session does not hold up a listing. The worker ends when asked, or when the pipe
+closes (the front has gone).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+from concurrent.futures import CancelledError, ThreadPoolExecutor
+from multiprocessing.connection import Connection
+from typing import Any
+
+from app.storage import Storage, default_data_dir
+from app.web.context import WebContext
+from app.web.settings import WebSettings
+
+log = logging.getLogger(__name__)
+COMMAND_TIMEOUT = 10.0
+
+
+def run_worker(settings: WebSettings, index: int, count: int, conn: Connection) -> None:
+    """The worker's main (a spawned process): start, tell the front the viser port, serve."""
+    from app.web.main import start_context, stop_context
+    from app.web.worlds import load_world_view
+
+    storage = Storage(settings.data_dir or default_data_dir())
+    world = load_world_view(storage.world_source(settings.world))
+    send_lock = threading.Lock()
+
+    def send(message: tuple[Any, ...]) -> None:
+        with send_lock:
+            conn.send(message)
+
+    context = start_context(
+        settings, world, storage, tab_prefix=f"tab-{index}-", job_ids=(index + 1, count),
+        on_worlds_saved=lambda names: send((None, "worlds_saved", names)))
+    assert context.viser_server is not None
+    send((None, "ready", context.viser_server.get_port()))
+    try:
+        _serve(context, conn, send)
+    finally:
+        stop_context(context)
+
+
+def _serve(context: WebContext, conn: Connection, send: Any) -> None:
+    with ThreadPoolExecutor(8, thread_name_prefix="worker-rpc") as pool:
+        while True:
+            try:
+                request_id, name, args = conn.recv()
+            except (EOFError, OSError):
+                return  # the front has gone
+            if name == "stop":
+                send((request_id, "ok", None))
+                return
+            pool.submit(_answer, context, request_id, name, args, send)
+
+
+def _answer(context: WebContext, request_id: int, name: str, args: tuple[Any, ...],
+            send: Any) -> None:
+    try:
+        status, value = _handle(context, name, args)
+    except Exception as error:  # reported to the front, which answers 500 or logs it
+        log.exception("worker request %s failed", name)
+        status, value = "error", f"{type(error).__name__}: {error}"
+    with contextlib.suppress(OSError, ValueError):  # the front has gone
+        send((request_id, status, value))
+
+
+def _handle(context: WebContext, name: str, args: tuple[Any, ...]) -> tuple[str, Any]:
+    hub = context.hub
+    match name:
+        case "sessions":
+            return "ok", [session.state for session in hub.sessions()]
+        case "state":
+            session = hub.get(args[0])
+            return "ok", None if session is None else session.state
+        case "command":
+            session = hub.get(args[0])
+            if session is None:
+                return "missing", None
+            try:
+                return "ok", session.send(args[1]).result(timeout=COMMAND_TIMEOUT)
+            except CancelledError:
+                return "cancelled", None
+            except TimeoutError:
+                return "timeout", None
+        case "jobs":
+            return "ok", context.jobs.jobs()
+        case "refresh_worlds":
+            refresh = getattr(hub, "refresh_worlds", None)
+            if refresh is not None:
+                refresh(args[0])
+            return "ok", None
+    return "error", f"unknown request {name!r}"
+
+
+def main(argv: list[str]) -> None:
+    """``python -m app.web.worker FD INDEX COUNT``: FD is this worker's end of the pipe; the
+    front sends the :class:`WebSettings` first."""
+    conn = Connection(int(argv[0]))
+    settings = conn.recv()
+    run_worker(settings, int(argv[1]), int(argv[2]), conn)
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(sys.argv[1:])
