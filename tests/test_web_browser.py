@@ -272,8 +272,8 @@ def test_transfer_shows_conf_and_drives_in_the_target_world(
 def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: LiveApp) -> None:
     # rlpr-lab bench's slider figure: the probe waits until each typed value is on the page
     # (and fails after 10 s otherwise); each move takes a positive, plausible time.
-    from app.web.benchmark import _slider_latency
+    from app.web.bench_browser import slider_latency
 
-    latencies = _slider_latency(live_app.url, trials=3)
+    latencies = slider_latency(live_app.url, trials=3)
     assert len(latencies) == 3
     assert all(0 < ms < 5000 for ms in latencies), latencies

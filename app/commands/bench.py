@@ -9,6 +9,8 @@ computed from others measured in the same run.
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import json
 import sys
 from collections.abc import Callable
@@ -26,6 +28,24 @@ class Benchmark:
     measure: Callable[[BenchSettings], float | dict[str, float]]
     unit: str
     description: str
+
+
+class Skipped(Exception):
+    """A figure that cannot be measured here; the message says why and what to do."""
+
+
+def _web(module: str, needs: tuple[str, ...]) -> Callable[[BenchSettings], dict[str, float]]:
+    """The ``bench`` function of ``app.web.<module>``, which needs ``needs`` (the test extras:
+    a plain ``pip install -e .`` has no httpx or playwright)."""
+
+    def measure(settings: BenchSettings) -> dict[str, float]:
+        missing = [name for name in needs if importlib.util.find_spec(name) is None]
+        if missing:
+            raise Skipped(f"needs {' and '.join(missing)}: pip install -e '.[test]'")
+        figures: dict[str, float] = importlib.import_module(f"app.web.{module}").bench(settings)
+        return figures
+
+    return measure
 
 
 def _training(settings: BenchSettings) -> dict[str, float]:
@@ -48,11 +68,16 @@ BENCHMARKS: dict[str, Benchmark] = {
     "env_steps_per_s": Benchmark(
         benchmark.env_steps_per_s, "steps/s", "Gymnasium env.step() from Python"),
     "web": Benchmark(
-        lambda settings: __import__("app.web.benchmark", fromlist=["bench"]).bench(settings),
+        _web("benchmark", ("httpx", "playwright")),
         "", "web visualiser: frames/s one client receives at full learning speed, slider-to-"
-        "page latency in Chromium, 20 viewers (shared) and 20 tabs: frames/s and server cores"),
+        "page latency and time to the first frame in Chromium, 20 viewers (shared), 20 and "
+        "40 tabs (one process, and 40 with --workers 2): frames/s and server cores"),
+    "soak": Benchmark(
+        _web("soak", ("httpx",)),
+        "", "web visualiser, 10 minutes of tabs joining and leaving (--workers 2): errors in "
+        "the server log, memory growth, sessions left, threads and open files"),
     "frames": Benchmark(
-        lambda settings: __import__("app.web.bench_frames", fromlist=["bench"]).bench(settings),
+        _web("bench_frames", ("httpx",)),
         "", "web visualiser: server microseconds per frame of each view (robot, trail, rays, "
         "pieces, regions, chips, Q bars, ...) and of viser's sending, one tab at 50 steps/s"),
     "train": Benchmark(
@@ -103,6 +128,9 @@ def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
         for name in names:
             try:
                 value = BENCHMARKS[name].measure(settings)
+            except Skipped as reason:
+                print(f"rlpr-lab bench: {name} skipped: {reason}", file=sys.stderr)
+                continue
             except Exception as error:  # one broken measurement must not lose the others
                 print(f"rlpr-lab bench: {name} failed: {type(error).__name__}: "
                       f"{first_line(error)}", file=sys.stderr)
@@ -116,6 +144,19 @@ def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
         if all(need in results for need in needs):
             results[name] = derive(results)
     return results
+
+
+_UNITS = (("fps", "frames/s"), ("frames_per_s", "frames/s"), ("_per_s", "steps/s"),
+          ("_us", "µs"), ("_ms", "ms"), ("seconds", "s"), ("_s", "s"), ("cores", "cores"),
+          ("ratio", "x"), ("growth", "x"))
+
+
+def _unit(name: str) -> str:
+    """The unit of a figure of an entry that gives several, from its name."""
+    for part, unit in _UNITS:
+        if part in name and (part != "_s" or name.endswith("_s")):
+            return unit
+    return ""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -133,10 +174,8 @@ def run(args: argparse.Namespace) -> int:
         if name in BENCHMARKS or name in _GROUP:
             entry = BENCHMARKS[_GROUP.get(name, name)]
             unit, description = entry.unit, entry.description if name not in _GROUP else ""
-            if name in _GROUP and name.endswith("_per_s"):
-                unit = "steps/s"
-            elif name in _GROUP and "seconds" in name:
-                unit = "s"
+            if name in _GROUP:
+                unit = _unit(name)
         else:
             unit, description = "x", DERIVED[name][2]
         print(f"  {name:<31} {value:>14,.1f} {unit:<8} {description}")

@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gzip
+import hashlib
 from collections.abc import Callable
 from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
@@ -31,9 +34,33 @@ VISER_BUILD_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
 _MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # what viser's own server accepts
 
 
+@dataclass(frozen=True)
+class _Page:
+    raw: bytes
+    gzipped: bytes
+    etag: str
+
+
 @cache
-def _viewer_index() -> bytes:
-    return (VISER_BUILD_DIR / "index.html").read_bytes()
+def _viewer_index() -> _Page:
+    """viser's client page (~800 kB: all its JavaScript inline), gzipped once, not per tab."""
+    raw = (VISER_BUILD_DIR / "index.html").read_bytes()
+    etag = f'"viser-{viser.__version__}-{hashlib.sha256(raw).hexdigest()[:16]}"'
+    return _Page(raw, gzip.compress(raw, 6), etag)
+
+
+def viewer_page_response(request: Request) -> Response:
+    """The viewer page, cached by the browser: ``ETag`` with ``Cache-Control: no-cache``, so
+    a second visit is a ``304 Not Modified`` (the browser asks again every time, so a token
+    that is needed is still checked, and a new viser version is picked up at once)."""
+    page = _viewer_index()
+    headers = {"Cache-Control": "no-cache", "ETag": page.etag, "Vary": "Accept-Encoding"}
+    if page.etag in request.headers.get("if-none-match", ""):
+        return Response(status_code=304, headers=headers)
+    if "gzip" in request.headers.get("accept-encoding", ""):
+        return Response(page.gzipped, media_type="text/html; charset=utf-8",
+                        headers={**headers, "Content-Encoding": "gzip"})
+    return HTMLResponse(page.raw, headers=headers)
 
 
 def viewer_router(viser_port: Callable[[], AbstractContextManager[int]],
@@ -52,7 +79,7 @@ def viewer_router(viser_port: Callable[[], AbstractContextManager[int]],
         instead = None if access is None else access.page(request)
         if instead is not None:
             return instead
-        return HTMLResponse(_viewer_index(), headers={"Cache-Control": "no-cache"})
+        return viewer_page_response(request)
 
     async def proxy(websocket: WebSocket) -> None:
         reason = None if access is None else access.refuse_socket(websocket)

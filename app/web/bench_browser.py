@@ -1,0 +1,150 @@
+"""The web benchmarks that drive a real headless Chromium (Debian's, through Playwright).
+
+* :func:`slider_latency`: milliseconds from typing a new rho into its box until a frame
+  showing it has been produced (docs/web.md, "Slider latency");
+* :func:`first_frame_seconds`: from opening the landing page to the first drawn frame of the
+  scene, in a fresh browser profile and again on a second visit (the viser client then comes
+  from the browser's cache: ``/viewer/`` answers ``304 Not Modified``).
+
+The browser may use every core (``rlpr-lab bench`` pins only itself).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from contextlib import AbstractContextManager
+from typing import Any
+
+import httpx
+
+from sim.benchmark import cpu_affinity
+
+
+def _all_cores() -> AbstractContextManager[None]:
+    """Let processes started here (the browser) use every core, as a user's browser does:
+    ``rlpr-lab bench`` pins itself to one core for the kernel figures, and children inherit
+    the mask."""
+    return cpu_affinity(lambda _: range(os.cpu_count() or 1))
+
+
+def _browser(playwright: Any, profile: str) -> Any:
+    from app.web.live import CHROMIUM, CHROMIUM_ARGS
+
+    return playwright.chromium.launch_persistent_context(
+        profile, executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
+        viewport={"width": 1024, "height": 700})
+
+
+# Installed once in the viewer's document: after ``__lat.expect`` is set, the first input event
+# starts a requestAnimationFrame watch for that text; ``shown`` is the start of the frame *after*
+# the first one that contains it, i.e. the frame with the new value has been produced (the
+# conservative end: it includes that frame's render and compositing). Times are epoch ms.
+_LATENCY_PROBE = """() => {
+  const lat = window.__lat = {};
+  const now = () => performance.timeOrigin + performance.now();
+  document.addEventListener('input', () => {
+    if (!lat.expect || lat.watching) return;
+    lat.watching = true;
+    const look = () => {
+      if (document.body.innerText.includes(lat.expect)) {
+        requestAnimationFrame(() => { lat.shown = now(); });
+        return;
+      }
+      requestAnimationFrame(look);
+    };
+    requestAnimationFrame(look);
+  }, true);
+}"""
+
+
+def slider_latency(url: str, trials: int, speed: float | None = None) -> list[float]:
+    """Milliseconds from typing a new rho into its box (a keystroke sent to Chromium) until a
+    frame showing the new value has been produced, while the session plays at ``speed``.
+
+    The new value is sent on typing; it shows in the status line, which goes out in the same
+    ``atomic()`` batch as the scene. Focusing and selecting the box (Playwright's actionability
+    waits, which poll animation frames) happen before the clock starts; Enter, which commits
+    the same value, after it stops.
+    """
+    from playwright.sync_api import sync_playwright
+
+    latencies: list[float] = []
+    with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+        context = _browser(playwright, profile)
+        page = context.new_page()
+        page.goto(url)
+        viewer = page.frame_locator("#viewer")
+        viewer.get_by_role("button", name="Step").wait_for(timeout=60_000)
+        session = httpx.get(url + "api/sessions").json()[0]["id"]
+        for body in ({"command": "speed", "steps_per_second": speed}, {"command": "play"}):
+            httpx.post(f"{url}api/sessions/{session}/commands", json=body, timeout=10)
+        frame = next(f for f in page.frames if "/viewer" in f.url)
+        frame.evaluate(_LATENCY_PROBE)
+        box = viewer.get_by_text("rho (holes)", exact=True).locator(
+            "xpath=ancestor::*[contains(@class, 'Flex-root')][1]").locator("input").last
+        time.sleep(1.0)  # let the flat-out stream settle
+        for k in range(trials):
+            rho = 10 + k % 20  # never the value already shown
+            box.select_text()
+            frame.evaluate("(text) => { if (document.body.innerText.includes(text)) "
+                           "throw new Error(`already on the page: ${text}`); "
+                           "const l = window.__lat; l.watching = false; "
+                           "delete l.shown; l.expect = text; }", f"rho {rho} ·")
+            start = 1000 * time.time()
+            page.keyboard.insert_text(str(rho))
+            frame.wait_for_function("() => window.__lat.shown !== undefined", timeout=10_000)
+            latencies.append(frame.evaluate("() => window.__lat.shown") - start)
+            box.press("Enter")
+        context.close()
+    return latencies
+
+
+# In the viewer's document, as soon as it exists: the time of the first animation frame after
+# the status line (sent in the same atomic() batch as the scene's first frame) is on the page.
+_FIRST_FRAME_PROBE = """
+(() => {
+  if (!location.pathname.startsWith('/viewer')) return;
+  const now = () => performance.timeOrigin + performance.now();
+  const look = () => {
+    if (document.body && document.body.innerText.includes('· episode ')) {
+      requestAnimationFrame(() => { window.__firstFrame = now(); });
+      return;
+    }
+    requestAnimationFrame(look);
+  };
+  requestAnimationFrame(look);
+})();
+"""
+
+
+def _time_to_first_frame(context: Any, url: str) -> float:
+    page = context.new_page()
+    start = time.time()
+    page.goto(url)
+    frame = None
+    deadline = time.monotonic() + 60
+    while frame is None:
+        frame = next((f for f in page.frames if "/viewer" in f.url), None)
+        if time.monotonic() > deadline:
+            raise RuntimeError("the landing page has no viewer frame")
+        time.sleep(0.01)
+    frame.wait_for_function("() => window.__firstFrame !== undefined", timeout=60_000)
+    seconds: float = frame.evaluate("() => window.__firstFrame") / 1000 - start
+    page.close()
+    return seconds
+
+
+def first_frame_seconds(url: str) -> dict[str, float]:
+    """Landing page to the first drawn frame: a fresh profile, then a second visit."""
+    from playwright.sync_api import sync_playwright
+
+    with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+        context = _browser(playwright, profile)
+        context.add_init_script(_FIRST_FRAME_PROBE)
+        first = _time_to_first_frame(context, url)
+        time.sleep(1.0)  # the first tab's session is freed
+        again = _time_to_first_frame(context, url)
+        context.close()
+    return {"web_first_frame_s": first, "web_first_frame_repeat_s": again}
