@@ -11,16 +11,21 @@ from app.commands.bench import BENCHMARKS
 
 KEYS = {"sim_steps_per_s", "sim_noisy_steps_per_s", "reference_steps_per_s", "reference_ratio",
         "env_steps_per_s", "train_steps_per_s", "train_40k_seconds_extrapolated"}
+FRAME_KEYS = {"frame_us_robot", "frame_us_rays", "frame_us_pieces", "frame_us_regions",
+              "frame_us_status", "frame_us_send", "frame_us_total", "frames_per_s"}
 
 
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
-    # every entry but the web one, which drives a real browser (run it with --only web)
+    # every entry but the web one, which drives a real browser (run it with --only web), and
+    # the soak, a minute even when quick (tests/test_web_soak.py runs it)
     assert main(["bench", "--json", "--quick",
-                 *[f"--only={name}" for name in BENCHMARKS if name != "web"]]) == 0
+                 *[f"--only={name}" for name in BENCHMARKS if name not in ("web", "soak")]]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     figures = json.loads(lines[-1])
-    assert set(figures) >= KEYS
-    single = {name for name in BENCHMARKS if name not in ("train", "web")}  # several figures
+    assert set(figures) >= KEYS | FRAME_KEYS
+    for key in FRAME_KEYS:  # issue 13: where a frame's server time goes
+        assert figures[key] > 0, key
+    single = {name for name in BENCHMARKS if name not in ("train", "web", "frames", "soak")}
     assert single <= set(figures)
     for key in KEYS:
         assert isinstance(figures[key], float) and figures[key] > 0, key
@@ -32,3 +37,21 @@ def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bench_rejects_tiny_step_counts(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "--steps", "10"]) == 2
     assert "rlpr-lab: error: --steps must be at least 1000, got 10" in capsys.readouterr().err
+
+
+def test_web_parts_without_the_test_extras_say_what_to_install(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    # a plain `pip install -e .` has neither httpx nor playwright (issue 12)
+    import importlib.util
+
+    real = importlib.util.find_spec
+    def find_spec(name: str, *args: object) -> object:
+        return None if name in ("httpx", "playwright") else real(name, *args)  # type: ignore
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    assert main(["bench", "--quick", "--only", "web", "--only", "soak"]) == 0
+    err = capsys.readouterr().err
+    assert ("rlpr-lab bench: web skipped: needs httpx and playwright: "
+            "pip install -e '.[test]'") in err
+    assert "rlpr-lab bench: soak skipped: needs httpx: pip install -e '.[test]'" in err
+    assert "Traceback" not in err

@@ -116,3 +116,15 @@ def test_serve_on_a_taken_port_is_a_user_error(capsys: pytest.CaptureFixture[str
         port = taken.getsockname()[1]
         assert main(["serve", "--port", str(port), "--no-browser"]) == 2
     assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
+
+
+def test_the_viewer_page_is_cached_by_the_browser(client: TestClient) -> None:
+    # issue 13: the ~800 kB viser client is sent once; a second visit is 304 Not Modified
+    first = client.get("/viewer/", headers={"Accept-Encoding": "gzip"})
+    assert first.status_code == 200 and first.headers["content-encoding"] == "gzip"
+    assert first.headers["cache-control"] == "no-cache"
+    etag = first.headers["etag"]
+    assert etag.startswith('"viser-1.1.1-')
+    again = client.get("/viewer/", headers={"If-None-Match": etag})
+    assert again.status_code == 304 and again.content == b""
+    assert client.get("/viewer/", headers={"If-None-Match": '"other"'}).status_code == 200

@@ -1,0 +1,139 @@
+"""``rlpr-lab serve --workers N`` (issue 13): tabs spread over worker processes behind the one
+port, REST across them, one data folder locked across processes."""
+
+from __future__ import annotations
+
+import asyncio
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from app.cli import main
+from app.storage import AlreadyExists, Storage
+from app.web import WebSettings
+from app.web.bench_clients import Viewer
+from app.web.jobs import JobPool
+from app.web.live import LiveApp, serve_in_thread
+from sim.atomic import atomic_write_bytes
+from sim.loading import load_world
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
+    data = tmp_path_factory.mktemp("cluster-data")
+    with serve_in_thread(WebSettings(port=0, workers=2, data_dir=data, max_jobs=2)) as live:
+        yield live
+
+
+def _sessions(live: LiveApp) -> list[dict[str, Any]]:
+    listed: list[dict[str, Any]] = httpx.get(live.url + "api/sessions", timeout=20).json()
+    return listed
+
+
+async def _with_tabs(live: LiveApp, count: int, then: Any) -> Any:
+    stop = asyncio.Event()
+    viewers = [Viewer() for _ in range(count)]
+    tasks = [asyncio.create_task(v.run(live.url, stop)) for v in viewers]
+    try:
+        for viewer in viewers:
+            await asyncio.wait_for(viewer.connected.wait(), 30)
+        deadline = time.monotonic() + 30
+        while len(await asyncio.to_thread(_sessions, live)) < count:
+            assert time.monotonic() < deadline, "the tabs' sessions did not start"
+            await asyncio.sleep(0.2)
+        return await asyncio.to_thread(then)
+    finally:
+        stop.set()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+
+def test_tabs_are_spread_over_the_workers_and_rest_reaches_each(cluster: LiveApp) -> None:
+    def check() -> list[str]:
+        ids = sorted(s["id"] for s in _sessions(cluster))
+        for session_id in ids:
+            answer = httpx.post(f"{cluster.url}api/sessions/{session_id}/commands",
+                                json={"command": "step", "count": 3}, timeout=20)
+            assert answer.status_code == 200, answer.text
+            assert answer.json()["id"] == session_id
+            assert answer.json()["total_steps"] == 3
+            state = httpx.get(f"{cluster.url}api/sessions/{session_id}", timeout=20).json()
+            assert state["total_steps"] == 3
+        health = httpx.get(cluster.url + "api/health", timeout=20).json()
+        assert health["sessions"] == 4
+        return ids
+
+    ids = asyncio.run(_with_tabs(cluster, 4, check))
+    workers = {session_id.split("-")[1] for session_id in ids}
+    assert workers == {"0", "1"}, ids  # two tabs on each worker
+    assert all(s.startswith("tab-") for s in ids)
+    deadline = time.monotonic() + 30
+    while _sessions(cluster):  # closing the tabs frees their sessions in the workers
+        assert time.monotonic() < deadline, _sessions(cluster)
+        time.sleep(0.2)
+
+
+def test_unknown_sessions_are_404_on_every_route(cluster: LiveApp) -> None:
+    for session_id in ("tab-1-99", "tab-7-0", "tab-0", "shared"):
+        answer = httpx.post(f"{cluster.url}api/sessions/{session_id}/commands",
+                            json={"command": "play"}, timeout=20)
+        assert answer.status_code == 404, (session_id, answer.text)
+        assert httpx.get(f"{cluster.url}api/sessions/{session_id}").status_code == 404
+
+
+def test_worlds_and_policies_are_one_data_folder(cluster: LiveApp) -> None:
+    world = httpx.get(cluster.url + "api/worlds/office").json()
+    world["name"] = "cluster-world"
+    assert httpx.put(cluster.url + "api/worlds/cluster-world", json=world).status_code in (200, 201)
+    names = [w["name"] for w in httpx.get(cluster.url + "api/worlds").json()]
+    assert "cluster-world" in names
+    assert httpx.get(cluster.url + "api/jobs").json() == []
+
+
+def test_job_ids_of_several_pools_never_meet() -> None:
+    pools = [JobPool(1, first_id=k + 1, id_step=3) for k in range(3)]
+    try:
+        ids = [pool.submit("x", lambda _ctx: None).id for pool in pools for _ in range(4)]
+    finally:
+        for pool in pools:
+            pool.close()
+    assert len(set(ids)) == 12 and min(ids) == 1
+
+
+_SAVER = """
+import sys
+from pathlib import Path
+from app.storage import Storage
+from sim.loading import load_world
+world = load_world("office").model_copy(update={"name": "raced"})
+try:
+    Storage(Path(sys.argv[1])).save_world(world, create=True)
+    print("saved")
+except Exception as error:
+    print(type(error).__name__)
+"""
+
+
+def test_a_save_in_another_process_waits_for_the_folder_lock(tmp_path: Path) -> None:
+    storage = Storage(tmp_path)
+    with storage._writing():  # what a worker's check-then-write holds
+        saver = subprocess.Popen([sys.executable, "-c", _SAVER, str(tmp_path)],
+                                 stdout=subprocess.PIPE, text=True)
+        time.sleep(3.0)
+        assert saver.poll() is None, "the other process did not wait for the lock"
+        # our own check-then-write, done while the other process waits
+        assert not (storage.worlds_dir / "raced.json").exists()
+        world = load_world("office").model_copy(update={"name": "raced"})
+        atomic_write_bytes(storage.worlds_dir / "raced.json", world.model_dump_json().encode())
+    out, _ = saver.communicate(timeout=60)
+    assert out.strip() == AlreadyExists.__name__  # it checked after our write, not before
+
+
+def test_bad_worker_counts_are_user_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["serve", "--workers", "0", "--no-browser"]) == 2
+    assert "--workers: expected 1..64, got 0" in capsys.readouterr().err
