@@ -7,7 +7,8 @@ async function showHealth() {
     const response = await fetch("/api/health");
     if (!response.ok) throw new Error(`HTTP ${response.status}`);
     const health = await response.json();
-    const mode = health.shared ? "shared session" : "one session per tab";
+    const processes = health.workers > 1 ? ` · ${health.workers} processes` : "";
+    const mode = health.shared ? "shared session" : `one session per tab${processes}`;
     const placeholder = health.world_source === "placeholder" ? " (placeholder)" : "";
     status.textContent = `world ${health.world}${placeholder} · ${mode}`;
     status.dataset.state = "ok";

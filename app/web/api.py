@@ -29,6 +29,7 @@ class Health(BaseModel):
                               "'placeholder'.")
     shared: bool
     sessions: int
+    workers: int = Field(description="Processes the tabs' sessions run in (serve --workers).")
 
 
 class CommandRequest(BaseModel):
@@ -63,6 +64,7 @@ def health(context: Context) -> Health:
         world_source=context.world.source_name,
         shared=context.settings.shared,
         sessions=len(context.hub.sessions()),
+        workers=1 if context.settings.shared else context.settings.workers,
     )
 
 

@@ -119,8 +119,12 @@ _FIRST_FRAME_PROBE = """
 """
 
 
-def _time_to_first_frame(context: Any, url: str) -> float:
+def _time_to_first_frame(context: Any, url: str) -> tuple[float, bool]:
+    """Seconds to the first frame, and whether the viewer page came from the browser's cache
+    (revalidated: ``If-None-Match``, answered ``304 Not Modified``)."""
     page = context.new_page()
+    responses: list[Any] = []
+    page.on("response", lambda r: responses.append(r) if r.url.endswith("/viewer/") else None)
     start = time.time()
     page.goto(url)
     frame = None
@@ -132,8 +136,11 @@ def _time_to_first_frame(context: Any, url: str) -> float:
         time.sleep(0.01)
     frame.wait_for_function("() => window.__firstFrame !== undefined", timeout=60_000)
     seconds: float = frame.evaluate("() => window.__firstFrame") / 1000 - start
+    # Playwright reports a revalidated page as the cached 200; the request shows it was asked
+    # with the cached ETag (and the server answered 304 Not Modified)
+    cached = bool(responses) and "if-none-match" in responses[0].request.all_headers()
     page.close()
-    return seconds
+    return seconds, cached
 
 
 def first_frame_seconds(url: str) -> dict[str, float]:
@@ -143,8 +150,9 @@ def first_frame_seconds(url: str) -> dict[str, float]:
     with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = _browser(playwright, profile)
         context.add_init_script(_FIRST_FRAME_PROBE)
-        first = _time_to_first_frame(context, url)
+        first, _ = _time_to_first_frame(context, url)
         time.sleep(1.0)  # the first tab's session is freed
-        again = _time_to_first_frame(context, url)
+        again, cached = _time_to_first_frame(context, url)
         context.close()
-    return {"web_first_frame_s": first, "web_first_frame_repeat_s": again}
+    return {"web_first_frame_s": first, "web_first_frame_repeat_s": again,
+            "web_first_frame_repeat_cached": float(cached)}

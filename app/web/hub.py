@@ -9,11 +9,13 @@ tab that enters the presenter token, gets the controls; the others watch.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import logging
 import secrets
 import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -82,6 +84,7 @@ class SessionHub:
         self._views: dict[str, tuple[SessionView, SessionController]] = {}
         self._seeds = itertools.count(settings.seed)
         self.clock = FrameClock(settings.frame_rate)  # fair turns, one rate for all sessions
+        self._setup = ThreadPoolExecutor(1, thread_name_prefix="tab-setup")  # in order
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._presenter: int | None = None
@@ -131,6 +134,7 @@ class SessionHub:
         return set.intersection(*offered) if offered else set()
 
     def close(self) -> None:
+        self._setup.shutdown(wait=True, cancel_futures=True)
         with self._lock:
             sessions, self._sessions = list(self._sessions.values()), {}
         for session in sessions:
@@ -166,15 +170,32 @@ class SessionHub:
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
+        """viser calls this in its event loop: a tab's setup (its learner, scene and panel:
+        ~0.1-0.5 s) runs in the hub's setup thread instead, so the frames of the tabs already
+        open keep going out while a class joins."""
         if self._settings.shared:
             self._connect_shared(client)
         else:
-            self._connect_tab(client)
+            self._in_setup_thread(self._connect_tab, client)
 
     def on_disconnect(self, client: viser.ClientHandle) -> None:
         if self._settings.shared:
             self._disconnect_shared(client)
-            return
+        else:  # after its setup, in the same thread
+            self._in_setup_thread(self._disconnect_tab, client)
+
+    def _in_setup_thread(self, step: Callable[[viser.ClientHandle], None],
+                         client: viser.ClientHandle) -> None:
+        def run() -> None:
+            try:
+                step(client)
+            except Exception:
+                log.exception("client %s: %s failed", client.client_id, step.__name__)
+
+        with contextlib.suppress(RuntimeError):  # the hub has closed
+            self._setup.submit(run)
+
+    def _disconnect_tab(self, client: viser.ClientHandle) -> None:
         session_id = f"{self._tab_prefix}{client.client_id}"
         with self._lock:
             self._tabs.discard(client.client_id)
