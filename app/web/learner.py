@@ -71,6 +71,7 @@ class Learner:
     label: str = "new learner"
     last: StepInfo | None = None
     trail: list[tuple[float, float]] = field(default_factory=list)
+    trail_start: int = 0  # index in the episode of trail[0] (the start is cut past max_trail)
     steps: list[TrailStep] = field(default_factory=list)
     goals: int = 0
     collisions: int = 0
@@ -88,6 +89,7 @@ class Learner:
         self.last = None
         x, y, _ = self.pose
         self.trail = [(x, y)]
+        self.trail_start = 0
         self.steps = []
 
     def step(self, max_trail: int) -> StepInfo:
@@ -101,6 +103,7 @@ class Learner:
         nx, ny, _ = self.pose
         self.trail.append((nx, ny))
         if len(self.trail) > max_trail:
+            self.trail_start += len(self.trail) - max_trail
             del self.trail[: len(self.trail) - max_trail]
             del self.steps[: len(self.steps) - max_trail]
         if info.status != RUNNING:

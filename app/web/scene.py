@@ -37,6 +37,7 @@ ROBOT_COLOUR = (60, 70, 90)
 HEADING_COLOUR = (230, 40, 40)
 TRAIL_COLOUR = (120, 120, 200)
 DASH, GAP = 0.12, 0.10  # m, dashed scene lines (scans lost to sigma)
+TRAIL_CHUNK = 100  # steps: the trail's old part is sent again once per this many steps
 
 
 def landmark_colour(landmark: int) -> tuple[int, int, int]:
@@ -148,10 +149,7 @@ class WorldScene:
             "/robot/heading", heading.astype(np.float32), line_colour(HEADING_COLOUR),
             thickness=0.06,
         )
-        self._trail = scene.add_line_segments(
-            "/trail", np.zeros((1, 2, 3), np.float32), line_colour(TRAIL_COLOUR),
-            thickness=0.03, visible=False,
-        )
+        self._trail = TrailView(scene)
 
     def set_world(self, world: WorldView) -> None:
         """Replace the drawing of the world (the robot and trail stay)."""
@@ -204,14 +202,42 @@ class WorldScene:
         self.robot.position = (pose.x, pose.y, 0.0)
         self.robot.wxyz = robot_wxyz(pose.theta)
 
-    def show_trail(self, trail: np.ndarray) -> None:
-        """``trail`` (k, 2) is the episode's path so far."""
-        segments = trail_segments(trail, _TRAIL_Z)
-        if len(segments):
-            self._trail.points = segments
-            self._trail.visible = True
-        else:
-            self._trail.visible = False
+    def show_trail(self, trail: np.ndarray, start: int = 0, episode: int | None = None) -> None:
+        """``trail`` (k, 2) is the episode's path so far, from its point ``start`` on."""
+        self._trail.show(trail, start, episode)
+
+
+class TrailView:
+    """The episode's path in two line nodes, so a frame sends only what changed: ``/trail``,
+    the points up to the last multiple of :data:`TRAIL_CHUNK` steps (sent again only when that
+    boundary moves: every ``TRAIL_CHUNK`` steps, or a new episode), and ``/trail_recent``, the
+    rest (at most ``TRAIL_CHUNK`` segments a frame). Before, every frame sent the whole path
+    (up to 2,000 segments, 48 kB)."""
+
+    def __init__(self, scene: viser.SceneApi) -> None:
+        empty = np.zeros((1, 2, 3), np.float32)
+        colour = line_colour(TRAIL_COLOUR)
+        self._old = scene.add_line_segments("/trail", empty, colour, thickness=0.03,
+                                            visible=False)
+        self._recent = scene.add_line_segments("/trail_recent", empty, colour, thickness=0.03,
+                                               visible=False)
+        self._old_key: tuple[int | None, int] | None = None
+
+    def show(self, trail: np.ndarray, start: int, episode: int | None) -> None:
+        end = start + len(trail) - 1  # the episode's index of the last point
+        boundary = max(start, end - end % TRAIL_CHUNK) if episode is not None else start
+        split = boundary - start
+        if (episode, boundary) != self._old_key:
+            _set_segments(self._old, trail_segments(trail[: split + 1], _TRAIL_Z))
+            self._old_key = (episode, boundary)
+        _set_segments(self._recent, trail_segments(trail[split:], _TRAIL_Z))
+
+
+def _set_segments(node: viser.LineSegmentsHandle, segments: np.ndarray) -> None:
+    if len(segments):
+        node.points = segments
+    if node.visible != bool(len(segments)):
+        node.visible = bool(len(segments))
 
 
 def grid_segments(bounds: np.ndarray, *, spacing: float, z: float) -> np.ndarray:

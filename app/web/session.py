@@ -114,6 +114,8 @@ class Frame:
     q_map: QMap | None = field(default=None, repr=False)  # only when it changed
     view: SetView = field(default_factory=SetView)  # which teaching views are on
     build_ns: int = 0  # building this frame in the session thread took this long
+    trail_start: int = 0  # index in the episode of trail[0]
+    commanded: bool = True  # a command changed the session since the last frame
     rate: float = 30.0  # frames/s the frame clock gives every session now
     reduced: bool = False  # the clock gives less than its full rate (the server is busy)
 
@@ -146,6 +148,7 @@ class Session:
                                        variant=variant, seed=seed)
         self._publish = publish
         self._clock = clock or FrameClock(frame_rate)
+        self._commanded = True  # a command changed something since the last frame
         self._queue: queue.Queue[tuple[Command, Future[SessionState]] | None] = queue.Queue()
         self._lock = threading.Lock()
         self._closed = False
@@ -225,7 +228,8 @@ class Session:
             else:
                 if item is None:
                     break
-                dirty |= self._apply(*item)
+                if self._apply(*item):
+                    dirty = self._commanded = True
             if self._playing:
                 dirty |= self._play(next_frame)
             now = time.monotonic()
@@ -425,6 +429,7 @@ class Session:
             q_map, self._map_sent = self._map, True
         return Frame(
             state=state, trail=np.asarray(learner.trail, dtype=np.float64),
+            trail_start=learner.trail_start, commanded=self._commanded,
             world=learner.world, variant=learner.variant, observation=learner.observation(),
             rlpr=learner.current_rlpr(), q_fine=fine, q_coarse=coarse,
             grlpr=learner.agent.learn.grlpr, last=learner.last,
@@ -448,7 +453,9 @@ class Session:
             if self._publish is None:
                 return
             try:
-                self._publish(self._frame(state))
+                frame = self._frame(state)
+                self._commanded = False
+                self._publish(frame)
             except Exception:
                 log.exception("session %s: publishing a frame failed", self.id)
 

@@ -26,6 +26,9 @@ from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
 from sim.config import SimConfig
 
+TEXT_RATE = 10.0
+"""Times a second the panel's text follows a playing session (commands show at once)."""
+
 
 def _no_lap(_: str) -> None:
     pass
@@ -73,6 +76,7 @@ class InfoPanel(TrainingListener):
                  *, order: float = 0.5) -> None:
         self._last: dict[str, str] = {}
         self._inputs: dict[str, object] = {}
+        self._text_time = 0.0  # when the text was last brought up to date
         self._lock = threading.Lock()
         self.costs = FrameCosts()  # the curve's updates (the view's laps share it)
         self._folder = gui.add_folder("What the robot sees", order=order)
@@ -121,13 +125,20 @@ class InfoPanel(TrainingListener):
         return True
 
     def show(self, frame: Frame, costs: FrameCosts | None = None) -> None:
+        """The panel's text for ``frame``: at once after a command (what a person did shows
+        in the same frame), else at most :data:`TEXT_RATE` times a second (the text of a
+        playing session changes every frame, faster than anyone reads)."""
         lap = costs.lap if costs is not None else _no_lap
         state = frame.state
         if frame.world is not self._world:
             self._world = frame.world
             self.legend.content = legend_html(frame.world.arrays.landmarks, state.sim.num_actions)
-        self._set("status", self.status, status_markdown(state))
         self._show_rate(frame)
+        now = time.monotonic()
+        if not frame.commanded and now - self._text_time < 1.0 / TEXT_RATE:
+            return
+        self._text_time = now
+        self._set("status", self.status, status_markdown(state))
         lap("status")
         landmarks = () if frame.observation is None else tuple(frame.observation.landmarks)
         if self._changed("bits", (frame.variant, frame.rlpr, landmarks)):
@@ -229,7 +240,7 @@ class SessionView:
                     self._on_world(frame.world)
             self.world.show_robot(RobotPose(x, y, theta))
             costs.lap("robot")
-            self.world.show_trail(frame.trail)
+            self.world.show_trail(frame.trail, frame.trail_start, frame.state.episode)
             costs.lap("trail")
             self.perception.show((x, y, theta), frame.observation, costs.lap)
             self.regions.set_visible(options.regions, options.region_labels)
