@@ -19,6 +19,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,7 @@ def _session_thread(session: Session) -> threading.Thread | None:
 
 
 def _one_run(speed: float | None, seconds: float) -> dict[str, float]:
+    warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     world = load_world_view("office")
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)

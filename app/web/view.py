@@ -254,7 +254,10 @@ class SessionView:
             for follow in list(self.followers):
                 follow(frame.state)
             costs.lap("controls")
-        # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
-        # window (frames are already limited to the session's frame rate).
-        self._flush()
+        # A frame after a command: send it now rather than at the end of viser's ~1/60 s
+        # message window (what a person did shows sooner). A frame of a playing session goes
+        # out with the window: flushing wakes viser's event loop once more per frame, which
+        # costs the server more than the window delays a frame.
+        if frame.commanded:
+            self._flush()
         costs.end()
