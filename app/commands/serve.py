@@ -106,8 +106,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"the viewer needs the token too: open {url}?token={quote(token, safe='')}",
               flush=True)
     if settings.workers > 1:
-        print(f"{'shared mode runs in one process' if settings.shared else ''}"
-              f"{'' if settings.shared else f'{settings.workers} worker processes'}", flush=True)
+        print("--workers does not apply: shared mode runs in one process" if settings.shared
+              else f"{settings.workers} worker processes serve the tabs", flush=True)
     if settings.shared:
         print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}",
               flush=True)
