@@ -178,7 +178,8 @@ def run(args: argparse.Namespace) -> int:
                 unit = _unit(name)
         else:
             unit, description = "x", DERIVED[name][2]
-        print(f"  {name:<31} {value:>14,.1f} {unit:<8} {description}")
+        shown = f"{value:>14,.3f}" if 0 < abs(value) < 1 else f"{value:>14,.1f}"
+        print(f"  {name:<31} {shown} {unit:<8} {description}")
     if args.json:
         print(json.dumps({**results, "machine": benchmark.machine()}))
     return 0
