@@ -254,10 +254,9 @@ class SessionView:
             for follow in list(self.followers):
                 follow(frame.state)
             costs.lap("controls")
-        # A frame after a command: send it now rather than at the end of viser's ~1/60 s
-        # message window (what a person did shows sooner). A frame of a playing session goes
-        # out with the window: flushing wakes viser's event loop once more per frame, which
-        # costs the server more than the window delays a frame.
-        if frame.commanded:
-            self._flush()
+        # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
+        # window. (Flushing only after commands was tried: a flat-out session then kept
+        # viser's event loop from sending in time, and frames merged, 17-20 a second instead
+        # of 27-29 in `rlpr-lab bench --only frames`.)
+        self._flush()
         costs.end()
