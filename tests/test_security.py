@@ -254,9 +254,10 @@ def test_tabs_beyond_the_cap_get_a_notice_not_a_session(live: TestClient) -> Non
     with tab(live):
         wait_for(lambda: len(hub.sessions()) == 1, "the first tab's session")
         extra = _Client()
-        hub.on_connect(extra)  # what viser calls for the next tab
+        hub.on_connect(extra)  # what viser calls for the next tab (set up in the hub's thread)
+        wait_for(lambda: any("at most 1 sessions" in note for note in extra.gui.notes),
+                 "the notice")
         assert len(hub.sessions()) == 1
-        assert any("at most 1 sessions" in note for note in extra.gui.notes)
         hub.on_disconnect(extra)
         with tab(live):
             server = live.app.state.context.viser_server  # type: ignore[attr-defined]
