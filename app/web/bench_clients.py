@@ -37,11 +37,16 @@ def free_port() -> int:
 
 
 def _children(pid: int) -> list[int]:
-    try:
-        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
-    except OSError:
-        return []
-    return [int(p) for p in text.split()]
+    """The child processes of ``pid``, whichever of its threads started them (each thread
+    lists its own in ``/proc/<pid>/task/<tid>/children``: the workers of ``--workers`` are
+    started from a thread of the front)."""
+    found: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            found += [int(p) for p in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return found
 
 
 def process_tree(pid: int) -> list[int]:
