@@ -28,6 +28,7 @@ from app.web.controls import ControlPanel
 from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
 from app.web.learner import NEAR_DEPTH
+from app.web.memory import release_memory
 from app.web.scene import configure_viewer_camera, fit_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
@@ -170,9 +171,10 @@ class SessionHub:
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
-        """viser calls this in its event loop: a tab's setup (its learner, scene and panel:
-        ~0.1-0.5 s) runs in the hub's setup thread instead, so the frames of the tabs already
-        open keep going out while a class joins."""
+        """viser calls this in its callback pool, for many tabs at once when a class joins:
+        a tab's setup (its learner, scene and panel: ~0.1-0.5 s) runs in the hub's one setup
+        thread instead, one tab after another and each disconnect after its connect, so the
+        setups do not crowd out the frames of the tabs already open."""
         if self._settings.shared:
             self._connect_shared(client)
         else:
@@ -206,6 +208,8 @@ class SessionHub:
             session.close()
             if self._on_session_closed is not None:
                 self._on_session_closed(session.id)
+            del session
+            release_memory()
 
     # --- per-tab mode ------------------------------------------------------------------
     def _connect_tab(self, client: viser.ClientHandle) -> None:

@@ -10,6 +10,7 @@ import asyncio
 import contextlib
 import io
 import logging
+import threading
 import warnings
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
@@ -55,6 +56,7 @@ def start_context(settings: WebSettings, world: WorldView, storage: Storage | No
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
     configure_viewer(server, world.arrays.bounds)
+    _fill_callback_pool(server)
     jobs = JobPool(settings.max_jobs, first_id=job_ids[0], id_step=job_ids[1])
     hub = SessionHub(server, world, settings, jobs=jobs, on_session_closed=jobs.cancel_owner,
                      storage=storage, tab_prefix=tab_prefix)
@@ -75,6 +77,23 @@ def start_context(settings: WebSettings, world: WorldView, storage: Storage | No
                   read_only=settings.api_token is None and not is_loopback(settings.host))
     return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs,
                       storage=storage, editors=editors)
+
+
+def _fill_callback_pool(server: viser.ViserServer) -> None:
+    """Start every thread of viser's callback pool now. viser 1.1.1 runs sync callbacks (a
+    tab's connect and disconnect, button clicks) in a pool of at most 32 threads that grows
+    when many run at once and never shrinks; started in full, the server's thread count is
+    the same after a class has come and gone as before (the soak test checks it), and any
+    thread that does not go away is a real leak."""
+    pool = getattr(server, "_thread_executor", None)  # private in viser 1.1.1
+    size = getattr(pool, "_max_workers", 0)
+    if pool is None or not size:
+        return
+    barrier = threading.Barrier(size + 1)
+    for _ in range(size):
+        pool.submit(barrier.wait, 10.0)
+    with contextlib.suppress(threading.BrokenBarrierError):
+        barrier.wait(10.0)
 
 
 def start_workers(settings: WebSettings, world: WorldView, storage: Storage) -> WebContext:

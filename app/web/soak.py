@@ -113,9 +113,10 @@ async def _save_and_check(http: httpx.AsyncClient, url: str, k: int, tally: _Tal
 
 
 def _target(elapsed: float, period: float, peak: int) -> int:
-    """A wave from 2 up to ``peak`` and back every ``period`` seconds."""
+    """A wave from 2 up to ``peak`` and back every ``period`` seconds, staying at the peak
+    for a fifth of it (tabs take a while to connect on a busy machine)."""
     phase = (elapsed % period) / period
-    return 2 + round((peak - 2) * (1 - abs(2 * phase - 1)))
+    return 2 + min(peak - 2, round((peak - 2) * 1.25 * (1 - abs(2 * phase - 1))))
 
 
 async def _churn(app: ServedApp, seconds: float, peak: int, lives: tuple[float, float],
@@ -163,7 +164,7 @@ def _log_errors(app: ServedApp) -> list[str]:
 
 async def _soak(app: ServedApp, seconds: float, peak: int, seed: int) -> dict[str, float]:
     warm = max(10.0, seconds / 10)
-    lives = (2.0, 8.0) if seconds < 180 else (5.0, 30.0)
+    lives = (3.0, 8.0) if seconds < 180 else (5.0, 30.0)
     tally = _Tally()
     await _churn(app, warm, peak, lives, tally, seed)
     baseline = await _quiet(app, None, timeout=15.0)

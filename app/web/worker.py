@@ -30,8 +30,9 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import queue
 import threading
-from concurrent.futures import CancelledError, ThreadPoolExecutor
+from concurrent.futures import CancelledError
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -67,8 +68,23 @@ def run_worker(settings: WebSettings, index: int, count: int, conn: Connection) 
         stop_context(context)
 
 
+RPC_THREADS = 4
+"""Requests served at once; a fixed set of threads, started with the worker (a pool that
+grows on demand would leave the thread count above its baseline after a busy spell)."""
+
+
 def _serve(context: WebContext, conn: Connection, send: Any) -> None:
-    with ThreadPoolExecutor(8, thread_name_prefix="worker-rpc") as pool:
+    requests: queue.Queue[tuple[int, str, tuple[Any, ...]] | None] = queue.Queue()
+
+    def serve_requests() -> None:
+        while (request := requests.get()) is not None:
+            _answer(context, *request, send)
+
+    threads = [threading.Thread(target=serve_requests, name=f"worker-rpc-{k}", daemon=True)
+               for k in range(RPC_THREADS)]
+    for thread in threads:
+        thread.start()
+    try:
         while True:
             try:
                 request_id, name, args = conn.recv()
@@ -77,7 +93,10 @@ def _serve(context: WebContext, conn: Connection, send: Any) -> None:
             if name == "stop":
                 send((request_id, "ok", None))
                 return
-            pool.submit(_answer, context, request_id, name, args, send)
+            requests.put((request_id, name, args))
+    finally:
+        for _ in threads:
+            requests.put(None)
 
 
 def _answer(context: WebContext, request_id: int, name: str, args: tuple[Any, ...],
