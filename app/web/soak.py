@@ -158,8 +158,22 @@ async def _quiet(app: ServedApp, baseline: Usage | None, timeout: float = 30.0) 
 
 
 def _log_errors(app: ServedApp) -> list[str]:
-    text = app.log.read_text(errors="replace")
-    return [line for line in text.splitlines() if any(mark in line for mark in _ERROR_MARKS)]
+    """The log's error lines (one per error: a traceback counts once, with its last line,
+    the exception, and the line before it, the message that logged it)."""
+    lines = app.log.read_text(errors="replace").splitlines()
+    errors = []
+    for k, line in enumerate(lines):
+        if not any(mark in line for mark in _ERROR_MARKS) or line.startswith("  "):
+            continue
+        if line.startswith("Traceback"):
+            end = k + 1
+            while end < len(lines) and lines[end].startswith((" ", "\t")):
+                end += 1
+            before = lines[k - 1] if k else ""
+            errors.append(" | ".join(filter(None, (before, *lines[k:end + 1][-3:]))))
+        elif not (k + 1 < len(lines) and lines[k + 1].startswith("Traceback")):
+            errors.append(line)
+    return errors
 
 
 async def _soak(app: ServedApp, seconds: float, peak: int, seed: int) -> dict[str, float]:
