@@ -9,11 +9,13 @@ tab that enters the presenter token, gets the controls; the others watch.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import logging
 import secrets
 import threading
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -23,8 +25,10 @@ from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
 from app.web.controls import ControlPanel
+from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
 from app.web.learner import NEAR_DEPTH
+from app.web.memory import release_memory
 from app.web.scene import configure_viewer_camera, fit_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
@@ -59,13 +63,15 @@ class SessionHub:
         self, server: viser.ViserServer, world: WorldView, settings: WebSettings,
         *, jobs: JobPool | None = None,
         on_session_closed: Callable[[str], object] | None = None,
-        storage: Storage | None = None,
+        storage: Storage | None = None, tab_prefix: str = "tab-",
     ) -> None:
         """``on_session_closed(session_id)`` runs after a tab's session is freed (the app
         cancels that session's background jobs there). ``jobs`` runs background training;
         without it, the pool whose ``cancel_owner`` is ``on_session_closed``, else a pool
         of the hub's own. ``storage`` is the app's data folder (the REST API's, so both
-        share one lock); without it, one on ``settings.data_dir``."""
+        share one lock); without it, one on ``settings.data_dir``. A tab's session is
+        ``<tab_prefix><client id>`` (a worker process of ``--workers`` adds its number)."""
+        self._tab_prefix = tab_prefix
         self._server = server
         self.storage = storage or Storage(settings.data_dir or default_data_dir())
         self._on_session_closed = on_session_closed
@@ -78,6 +84,8 @@ class SessionHub:
         self._sessions: dict[str, Session] = {}
         self._views: dict[str, tuple[SessionView, SessionController]] = {}
         self._seeds = itertools.count(settings.seed)
+        self.clock = FrameClock(settings.frame_rate)  # fair turns, one rate for all sessions
+        self._setup = ThreadPoolExecutor(1, thread_name_prefix="tab-setup")  # in order
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._presenter: int | None = None
@@ -127,6 +135,7 @@ class SessionHub:
         return set.intersection(*offered) if offered else set()
 
     def close(self) -> None:
+        self._setup.shutdown(wait=True, cancel_futures=True)
         with self._lock:
             sessions, self._sessions = list(self._sessions.values()), {}
         for session in sessions:
@@ -135,9 +144,7 @@ class SessionHub:
             self.jobs.close()
 
     def _new_session(self, session_id: str) -> Session:
-        return Session(
-            session_id, self._world, seed=next(self._seeds), frame_rate=self._settings.frame_rate
-        )
+        return Session(session_id, self._world, seed=next(self._seeds), clock=self.clock)
 
     def _attach(self, session: Session, scene: viser.SceneApi, gui: viser.GuiApi,
                 atomic: Callable[[], object], flush: Callable[[], None],
@@ -164,16 +171,34 @@ class SessionHub:
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
+        """viser calls this in its callback pool, for many tabs at once when a class joins:
+        a tab's setup (its learner, scene and panel: ~0.1-0.5 s) runs in the hub's one setup
+        thread instead, one tab after another and each disconnect after its connect, so the
+        setups do not crowd out the frames of the tabs already open."""
         if self._settings.shared:
             self._connect_shared(client)
         else:
-            self._connect_tab(client)
+            self._in_setup_thread(self._connect_tab, client)
 
     def on_disconnect(self, client: viser.ClientHandle) -> None:
         if self._settings.shared:
             self._disconnect_shared(client)
-            return
-        session_id = f"tab-{client.client_id}"
+        else:  # after its setup, in the same thread
+            self._in_setup_thread(self._disconnect_tab, client)
+
+    def _in_setup_thread(self, step: Callable[[viser.ClientHandle], None],
+                         client: viser.ClientHandle) -> None:
+        def run() -> None:
+            try:
+                step(client)
+            except Exception:
+                log.exception("client %s: %s failed", client.client_id, step.__name__)
+
+        with contextlib.suppress(RuntimeError):  # the hub has closed
+            self._setup.submit(run)
+
+    def _disconnect_tab(self, client: viser.ClientHandle) -> None:
+        session_id = f"{self._tab_prefix}{client.client_id}"
         with self._lock:
             self._tabs.discard(client.client_id)
             session = self._sessions.pop(session_id, None)
@@ -183,6 +208,8 @@ class SessionHub:
             session.close()
             if self._on_session_closed is not None:
                 self._on_session_closed(session.id)
+            del session
+            release_memory()
 
     # --- per-tab mode ------------------------------------------------------------------
     def _connect_tab(self, client: viser.ClientHandle) -> None:
@@ -198,7 +225,7 @@ class SessionHub:
                 "are in use, so this tab has none. Close another tab, or reload this one "
                 "later.", order=-1)
             return
-        session = self._new_session(f"tab-{client.client_id}")
+        session = self._new_session(f"{self._tab_prefix}{client.client_id}")
         view, controller = self._attach(
             session, client.scene, client.gui, client.atomic, client.flush,
             lambda w: fit_camera(client.camera, w.arrays.bounds))
