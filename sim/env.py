@@ -1,12 +1,16 @@
-"""The Gymnasium environment ``RLPRLab/Office-v0``: the robot in an office world, raw sensing.
+"""A Gymnasium environment: the robot in an office world, raw sensing (:class:`RLPRNavEnv`).
 
-Importing this module registers the id, so::
+The registered id ``RLPRLab/Office-v0`` lives in ``rlpr/env.py`` (it adds the RLPR
+observation, which needs ``rlpr``; ``sim`` never imports ``rlpr``, not even by an entry-point
+string), so::
 
     import gymnasium
-    import sim.env  # noqa: F401  (registers RLPRLab/Office-v0)
+    import rlpr.env  # noqa: F401  (registers RLPRLab/Office-v0)
 
     env = gymnasium.make("RLPRLab/Office-v0", render_mode="rgb_array")
     obs, info = env.reset(seed=0)
+
+``RLPRNavEnv("office")`` also works on its own, without any registration.
 """
 
 from __future__ import annotations
@@ -22,9 +26,6 @@ from sim.config import COLLISION, GOAL, STATUS_NAMES, TIMEOUT, SimConfig
 from sim.loading import load_world
 from sim.simulator import Simulator
 from sim.world import World
-
-ENV_ID = "RLPRLab/Office-v0"
-"""The registered id: the paper's training world ``office`` with the default :class:`SimConfig`."""
 
 Observation = dict[str, Any]
 
@@ -202,6 +203,3 @@ class _Canvas:
         self.segment(image, heading, _WALL, 2)
         return image
 
-
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="sim.env:RLPRNavEnv", kwargs={"world": "office"})

@@ -11,8 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from strategies import small_office_world
 
+from rlpr.env import ENV_ID
 from sim.config import SimConfig
-from sim.env import ENV_ID, RLPRNavEnv
+from sim.env import RLPRNavEnv
 
 
 @pytest.fixture
