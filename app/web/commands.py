@@ -108,6 +108,37 @@ class SetView:
 
 
 @dataclass(frozen=True)
+class Place:
+    """Put the robot at ``pose`` (x, y, theta) by hand, in the current episode: it observes
+    there, no step is taken, nothing is learned (rlpr.explore)."""
+
+    pose: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Turn:
+    """Turn the robot on the spot by ``angle`` (rad, counter-clockwise) by hand, no step."""
+
+    angle: float
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Take ``action`` (a person's choice, noisy as the simulator does it); ``learn``:
+    Q(lambda) updates from it."""
+
+    action: int
+    learn: bool = False
+
+
+@dataclass(frozen=True)
+class FreezeNoise:
+    """Keep the noise of the current scan while the robot is placed by hand."""
+
+    on: bool
+
+
+@dataclass(frozen=True)
 class Call:
     """Run ``fn(learner)`` in the session thread (a consistent look at the learner); the
     command's future still gets the state, ``result`` gets what ``fn`` returned."""
@@ -118,5 +149,5 @@ class Call:
 
 Command = (
     Play | Pause | Step | Reset | SetSpeed | SetConfig | SetLearnConfig | SetLearning
-    | SetVariant | SetWorld | AdoptPolicy | SetView | Call
+    | SetVariant | SetWorld | AdoptPolicy | SetView | Place | Turn | Drive | FreezeNoise | Call
 )

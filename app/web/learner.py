@@ -11,8 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.web.worlds import WorldView
+from rlpr.explore import ExploringAgent
 from rlpr.kernels import rlpr_code
-from rlpr.live import LiveAgent, StepInfo
+from rlpr.live import StepInfo
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import EMPTY, QTable, find
 from rlpr.regions import Variant
@@ -67,7 +68,7 @@ class Learner:
     """A LiveAgent in one world, with the episode's trail and a few tallies."""
 
     world: WorldView
-    agent: LiveAgent
+    agent: ExploringAgent
     label: str = "new learner"
     last: StepInfo | None = None
     trail: list[tuple[float, float]] = field(default_factory=list)
@@ -78,8 +79,8 @@ class Learner:
     @classmethod
     def create(cls, world: WorldView, sim: SimConfig, learn: LearnConfig, *, variant: Variant,
                seed: int, table: QTable | None = None, label: str = "new learner") -> Learner:
-        agent = LiveAgent(world.world, sim, learn, variant=variant, near_depth=NEAR_DEPTH,
-                          seed=seed, table=table)
+        agent = ExploringAgent(world.world, sim, learn, variant=variant, near_depth=NEAR_DEPTH,
+                               seed=seed, table=table)
         return cls(world=world, agent=agent, label=label)
 
     # --- episodes ----------------------------------------------------------------------
@@ -90,12 +91,14 @@ class Learner:
         self.trail = [(x, y)]
         self.steps = []
 
-    def step(self, max_trail: int) -> StepInfo:
-        """One action (a new episode first if the last one ended)."""
+    def step(self, max_trail: int, action: int | None = None, *,
+             learn: bool | None = None) -> StepInfo:
+        """One action (a new episode first if the last one ended): the agent's own choice, or
+        ``action`` chosen by a person (``learn``: update from it; see rlpr.explore)."""
         if not self.agent.episode_open:
             self.start_episode()
         x, y, _ = self.pose
-        info = self.agent.step()
+        info = self.agent.step(action, learn=learn)
         self.last = info
         self.steps.append(TrailStep(x, y, (*info.landmarks, info.rlpr), info.action))
         nx, ny, _ = self.pose
@@ -107,6 +110,14 @@ class Learner:
             self.goals += info.status == 1
             self.collisions += info.status == 2
         return info
+
+    def place(self, pose: tuple[float, float, float]) -> None:
+        """Put the robot at ``pose`` by hand (no step); the trail starts again there."""
+        self.agent.place(pose)
+        self.last = None
+        x, y, _ = self.pose
+        self.trail = [(x, y)]
+        self.steps = []
 
     # --- what the views show -----------------------------------------------------------
     @property

@@ -25,7 +25,10 @@ from app.web.commands import (
     AdoptPolicy,
     Call,
     Command,
+    Drive,
+    FreezeNoise,
     Pause,
+    Place,
     Play,
     Reset,
     SetConfig,
@@ -36,6 +39,7 @@ from app.web.commands import (
     SetView,
     SetWorld,
     Step,
+    Turn,
 )
 from app.web.learner import Learner, policy_kind
 from app.web.qmap import QMap, compute_q_map
@@ -295,6 +299,22 @@ class Session:
                                       self._learner.label)
             case AdoptPolicy():
                 self._adopt(command)
+            case Place() | Turn() | Drive() | FreezeNoise():
+                self._by_hand(command)
+
+    def _by_hand(self, command: Place | Turn | Drive | FreezeNoise) -> None:
+        """Explore by hand (rlpr.explore): place, turn, drive, freeze the noise."""
+        learner = self._learner
+        match command:
+            case Place(pose=pose):
+                learner.place(pose)
+            case Turn(angle=angle):
+                x, y, theta = learner.pose
+                learner.place((x, y, theta + angle))
+            case Drive(action=action, learn=learn):
+                self._advance(action, learn)
+            case FreezeNoise(on=on):
+                learner.agent.freeze_noise(on)
 
     def _replace_learner(self, world: WorldView, variant: Variant, table: Any, label: str) -> None:
         old = self._learner.agent
@@ -340,11 +360,11 @@ class Session:
         self._play_done += max(due, 0)
         return due > 0
 
-    def _advance(self) -> None:
+    def _advance(self, action: int | None = None, learn: bool | None = None) -> None:
         if not self._learner.agent.episode_open:
             self._new_episode()
             return
-        info = self._learner.step(MAX_TRAIL)
+        info = self._learner.step(MAX_TRAIL, action, learn=learn)
         self._return += float(info.reward)
         self._total += 1
 

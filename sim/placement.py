@@ -1,0 +1,103 @@
+"""Putting the robot somewhere by hand, and sensing there with the noise kept as it was.
+
+The web visualiser lets a person drag the robot (docs/web.md, "Explore by hand"). Each new
+pose needs a new observation, but no step of an episode: :func:`sense_at` moves the robot and
+senses there. With :class:`FrozenNoise` (:func:`freeze`), the noise of the scan it was taken
+from is kept: the same rho holes in every wall (they are intervals along the walls, so they
+stay where they are in the world), the same endpoint jitter per piece, the same scans lost to
+sigma. At the pose it was frozen at, sensing with it gives exactly that scan again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from sim.config import SimParams
+from sim.kernels.geometry import visible_intervals, walls_near
+from sim.kernels.noise import cut_holes, pieces_to_lines
+from sim.kernels.sensing import SensorBuffers, landmark_scan, observe, to_robot_frame
+from sim.simulator import Simulator
+
+Pose = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class FrozenNoise:
+    """The random part of one scan (copies of the simulator's sensor buffers)."""
+
+    holes: np.ndarray  # (num_walls, max_holes, 2) hole intervals along each wall
+    hole_count: np.ndarray  # (num_walls,)
+    jitter: np.ndarray  # (cap, 4) uniforms of the endpoint moves, by piece
+    dropped: np.ndarray  # (num_rays,) bool, scans lost to sigma
+
+
+def freeze(sim: Simulator) -> FrozenNoise:
+    """The noise of the simulator's current observation."""
+    b = sim.buffers
+    return FrozenNoise(b.holes.copy(), b.hole_count.copy(), b.jitter.copy(),
+                       b.ray_dropped.copy())
+
+
+def fits(sim: Simulator, frozen: FrozenNoise) -> bool:
+    """Whether ``frozen`` was taken from buffers shaped like the simulator's (a new noise
+    level or world reshapes them)."""
+    b = sim.buffers
+    return (frozen.holes.shape == b.holes.shape and frozen.jitter.shape == b.jitter.shape
+            and frozen.dropped.shape == b.ray_dropped.shape)
+
+
+def sense_at(sim: Simulator, pose: Pose, frozen: FrozenNoise | None = None) -> None:
+    """Put the robot at ``pose`` and observe there: fresh noise from the simulator's
+    Generator, or the noise of ``frozen`` (no random draw at all). The episode's step count
+    and status are the caller's business."""
+    sim.pose[:] = pose
+    a, b = sim.arrays, sim.buffers
+    if frozen is None or not fits(sim, frozen):
+        sim.num_lines = int(observe(sim.pose, a.walls, a.landmarks, sim.params, sim.rng, b))
+        return
+    params = sim.params
+    b.counts[0] = walls_near(sim.pose[0], sim.pose[1], max(params.line_range,
+                             params.landmark_range), a.walls, b.near)
+    # sigma = 1: the scans hit what they hit, no draw; then the frozen losses
+    landmark_scan(sim.pose, a.walls, a.landmarks, params._replace(sigma=1.0), sim.rng, b)
+    b.ray_dropped[:] = frozen.dropped
+    b.landmarks[frozen.dropped] = -1
+    b.holes[:] = frozen.holes
+    b.hole_count[:] = frozen.hole_count
+    b.jitter[:] = frozen.jitter
+    sim.num_lines = int(detect_frozen(sim.pose, a.walls, params, b))
+
+
+@njit(cache=True)
+def detect_frozen(pose: np.ndarray, walls: np.ndarray, params: SimParams,
+                  buf: SensorBuffers) -> int:
+    """``sim.kernels.sensing.detect_lines`` with the holes and jitter already in ``buf``
+    (nothing drawn): visible parts, cut by the holes, jittered, prolonged, robot frame."""
+    n_near = buf.counts[0]
+    n_vis = visible_intervals(
+        pose[0], pose[1], params.line_range, walls, buf.near, n_near,
+        buf.vis_wall, buf.vis_t0, buf.vis_t1, buf.scratch,
+    )
+    buf.counts[1] = n_vis
+    if params.rho >= 0:
+        n_pieces = cut_holes(
+            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.holes, buf.hole_count,
+            buf.piece_wall, buf.piece_t0, buf.piece_t1,
+        )
+        n_lines = pieces_to_lines(
+            walls, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
+            params.endpoint_jitter, params.prolongation, buf.lines_world,
+        )
+    else:
+        n_pieces = n_vis
+        n_lines = pieces_to_lines(
+            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.jitter,
+            0.0, params.prolongation, buf.lines_world,
+        )
+    buf.counts[2] = n_pieces
+    buf.counts[3] = n_lines
+    to_robot_frame(pose, buf.lines_world, n_lines, buf.lines)
+    return n_lines
