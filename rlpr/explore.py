@@ -22,7 +22,7 @@ import math
 from rlpr.live import LiveAgent, StepInfo
 from rlpr.qlambda import clear_traces, q_values
 from sim.config import RUNNING, SimConfig
-from sim.placement import FrozenNoise, Pose, freeze, sense_at
+from sim.placement import FrozenNoise, Pose, freeze, placeable, sense_at
 
 
 class ExploringAgent(LiveAgent):
@@ -49,10 +49,13 @@ class ExploringAgent(LiveAgent):
     # --- placing ------------------------------------------------------------------------
     def place(self, pose: Pose) -> None:
         """Move the robot to ``pose`` (x, y, theta) in the current episode and observe there;
-        an ended episode goes on from there."""
+        an ended episode goes on from there. ValueError where the robot does not fit."""
         x, y, theta = (float(v) for v in pose)
         if not all(math.isfinite(v) for v in (x, y, theta)):
             raise ValueError(f"pose: expected three finite numbers, got {pose!r}")
+        if not placeable(self.sim.arrays, self.sim.config.robot_radius, x, y):
+            raise ValueError(f"pose ({x:.2f}, {y:.2f}): the robot would overlap a wall or "
+                             "leave the world")
         if not self.episode_open:
             self.start_episode((x, y, theta))
             if self._frozen is not None:

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from sim.arrays import WorldArrays
 from sim.config import SimParams
 from sim.kernels.geometry import visible_intervals, walls_near
 from sim.kernels.noise import cut_holes, pieces_to_lines
+from sim.kernels.robot import clearance
 from sim.kernels.sensing import SensorBuffers, landmark_scan, observe, to_robot_frame
 from sim.simulator import Simulator
 
@@ -47,6 +49,15 @@ def fits(sim: Simulator, frozen: FrozenNoise) -> bool:
     b = sim.buffers
     return (frozen.holes.shape == b.holes.shape and frozen.jitter.shape == b.jitter.shape
             and frozen.dropped.shape == b.ray_dropped.shape)
+
+
+def placeable(arrays: WorldArrays, robot_radius: float, x: float, y: float) -> bool:
+    """Whether the robot's disc fits at (x, y): inside the world's bounds and touching no
+    wall (a person may put it anywhere the simulator could have driven it)."""
+    xmin, ymin, xmax, ymax = (float(v) for v in arrays.bounds)
+    if not (xmin <= x <= xmax and ymin <= y <= ymax):
+        return False
+    return bool(clearance(x, y, arrays.walls) > robot_radius)
 
 
 def sense_at(sim: Simulator, pose: Pose, frozen: FrozenNoise | None = None) -> None:

@@ -122,15 +122,20 @@ def test_speed_slider_sets_the_session_speed(
     live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
 ) -> None:
     page, viewer = open_viewer(browser, live_app)
-    row = viewer.get_by_text("Speed (steps/s)").locator(
-        "xpath=ancestor::*[contains(@class, 'Flex-root')][1]"
-    )
-    number = row.locator("input").last
-    number.fill("10")  # the last slider position: as fast as possible
+    number = slider_input(viewer, "Speed (steps/s)")
+    expect(number).to_have_value("10")  # the box shows steps/s, not a slider position
+    number.fill("40")
     number.press("Enter")
+    wait_for(lambda: sessions(live_app)[0]["steps_per_second"] == 40, what="speed = 40")
+    expect(viewer.get_by_text("40 steps/s").first).to_be_visible()
+    viewer.get_by_role("checkbox", name="As fast as possible").check()
     wait_for(lambda: sessions(live_app)[0]["steps_per_second"] is None, what="speed = max")
     expect(viewer.get_by_text("as fast as possible").first).to_be_visible()
-    screenshot(page, "max-speed")
+    number.fill("25")  # moving the slider again leaves "as fast as possible"
+    number.press("Enter")
+    wait_for(lambda: sessions(live_app)[0]["steps_per_second"] == 25, what="speed = 25")
+    expect(viewer.get_by_role("checkbox", name="As fast as possible")).not_to_be_checked()
+    screenshot(page, "speed")
 
 
 def test_rest_commands_show_in_the_viewer(

@@ -31,10 +31,11 @@ from app.web.view import status_markdown
 from app.web.worlds import WorldView, list_world_names, load_world_view
 from rlpr.regions import VARIANTS
 
-SPEEDS: tuple[float | None, ...] = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, None)
-"""Steps per second the speed slider offers, by slider position; None = as fast as possible."""
-DEFAULT_SPEED_INDEX = SPEEDS.index(10)
-_SPEED_MARKS = ((0, "1"), (3, "10"), (6, "100"), (10, "max"))
+MAX_SLIDER_SPEED = 200
+"""The speed slider's range is 1 .. this many steps/s (its number box shows steps/s);
+"As fast as possible" goes beyond."""
+DEFAULT_SPEED = 10
+_SPEED_MARKS = ((1, "1"), (50, "50"), (100, "100"), (150, "150"), (200, "200"))
 DEFAULT_RHO = 5
 
 Send = Callable[[Command], Any]
@@ -46,7 +47,7 @@ class WorldCatalog(Protocol):
     def world_names(self) -> list[str]: ...
     def open_world(self, name: str) -> WorldView: ...
 
-__all__ = ["SPEEDS", "ControlPanel", "speed_label", "status_markdown"]
+__all__ = ["MAX_SLIDER_SPEED", "ControlPanel", "speed_label", "status_markdown"]
 
 
 def speed_label(steps_per_second: float | None) -> str:
@@ -97,11 +98,15 @@ class ControlPanel:
             self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
             self.reset = gui.add_button("Reset episode", icon=viser.Icon.REFRESH)
             self.speed = gui.add_slider(
-                "Speed (steps/s)", min=0, max=len(SPEEDS) - 1, step=1,
-                initial_value=DEFAULT_SPEED_INDEX, marks=_SPEED_MARKS,
-                hint="Positions 0..10 = 1, 2, 5, 10, 20, 50, 100, 200, 500, 1000 steps/s, "
-                "as fast as possible; the scene still redraws at most 30 times a second",
+                "Speed (steps/s)", min=1, max=MAX_SLIDER_SPEED, step=1,
+                initial_value=DEFAULT_SPEED, marks=_SPEED_MARKS,
+                hint="Steps per second while playing; the scene still redraws at most 30 "
+                "times a second",
             )
+            self.fastest = gui.add_checkbox(
+                "As fast as possible", False,
+                hint="Learn flat out (thousands of steps/s); moving the speed slider turns "
+                "it off")
             self.learning = gui.add_checkbox(
                 "Learn mode", state.learning,
                 hint="On: epsilon-greedy with Q(lambda) updates. Off: greedy test mode, "
@@ -110,7 +115,8 @@ class ControlPanel:
         self.pause.on_click(lambda _: self._send(Pause()))
         self.step.on_click(lambda _: self._send(Step()))
         self.reset.on_click(lambda _: self._send(Reset()))
-        self.speed.on_update(by_person(self._on_speed))
+        self.speed.on_update(by_person(self._on_speed_slider))
+        self.fastest.on_update(by_person(self._on_speed))
         self.learning.on_update(by_person(lambda: self._send(SetLearning(self.learning.value))))
         return folder
 
@@ -171,9 +177,13 @@ class ControlPanel:
         return folder
 
     # --- handlers --------------------------------------------------------------------------
+    def _on_speed_slider(self) -> None:
+        set_value(self.fastest, False)  # fires on_update with client_id None: ignored
+        self._on_speed()
+
     def _on_speed(self) -> None:
-        index = min(max(int(self.speed.value), 0), len(SPEEDS) - 1)
-        self._send(SetSpeed(SPEEDS[index]))
+        speed = min(max(float(self.speed.value), 1.0), float(MAX_SLIDER_SPEED))
+        self._send(SetSpeed(None if self.fastest.value else speed))
 
     def _on_rho(self) -> None:
         if self.perfect.value:
@@ -217,6 +227,7 @@ class ControlPanel:
             self.status.content = status_markdown(state)
 
         self._follow("learning", state.learning, lambda v: set_value(self.learning, v))
+        self._follow("speed", state.steps_per_second, self._show_speed)
         self._follow("variant", state.variant, lambda v: set_value(self.variant, v))
         self._follow("world", state.world, self._show_world)
         self._follow("grlpr", state.learn.grlpr, self._show_grlpr)
@@ -231,6 +242,12 @@ class ControlPanel:
         if name not in self.world.options:
             self.world.options = (*self.world.options, name)
         set_value(self.world, name)
+
+    def _show_speed(self, speed: float | None) -> None:
+        """A demo or lesson set the speed: the slider and the box follow."""
+        set_value(self.fastest, speed is None)
+        if speed is not None and 1 <= speed <= MAX_SLIDER_SPEED:
+            set_value(self.speed, round(speed))
 
     def _show_grlpr(self, grlpr: bool) -> None:
         """Loading or transferring a policy switches GRLPR; the sliders only ever change here

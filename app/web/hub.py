@@ -23,12 +23,14 @@ from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
 from app.web.controls import ControlPanel
+from app.web.explore import ExplorePanel
 from app.web.jobs import JobPool
 from app.web.learner import NEAR_DEPTH
-from app.web.scene import configure_viewer_camera, fit_camera
+from app.web.scene import configure_viewer_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
 from app.web.view import SessionView
+from app.web.viewport import CanvasFit
 from app.web.worlds import WorldView
 
 log = logging.getLogger(__name__)
@@ -46,10 +48,12 @@ class _Controls:
 
     controls: ControlPanel
     actions: ActionPanel
+    explore: ExplorePanel
 
     def remove(self) -> None:
         self.controls.remove()
         self.actions.remove()
+        self.explore.remove()
 
 
 class SessionHub:
@@ -80,6 +84,7 @@ class SessionHub:
         self._seeds = itertools.count(settings.seed)
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
+        self._canvases: dict[int, CanvasFit] = {}  # per client: its camera fitted to its canvas
         self._presenter: int | None = None
         self._clients: list[int] = []  # connection order, shared mode
         self._tabs: set[int] = set()  # clients with a session of their own, per-tab mode
@@ -154,22 +159,35 @@ class SessionHub:
         return view, controller
 
     def _controls(self, gui: viser.GuiApi, session: Session, view: SessionView,
-                  controller: SessionController) -> _Controls:
+                  controller: SessionController, scene: viser.SceneApi,
+                  steers: Callable[[int], bool]) -> _Controls:
+        """The steering panel; ``steers(client_id)``: whose scene gestures count."""
         controls = ControlPanel(gui, session.send, session.state, with_status=False,
                                 worlds=controller)
         actions = ActionPanel(gui, session.send, controller, view.options, view.info,
                               session.state.world)
+        explore = ExplorePanel(gui, scene, session.send, view, session.state, steers=steers)
         view.followers[:] = [controls.show]
-        return _Controls(controls, actions)
+        return _Controls(controls, actions, explore)
+
+    def _fit_canvas(self, client: viser.ClientHandle) -> CanvasFit:
+        """Keep ``client``'s camera fitted to the world and its canvas (app.web.viewport)."""
+        canvas = CanvasFit(client, self._world.arrays.bounds)
+        with self._lock:
+            self._canvases[client.client_id] = canvas
+        return canvas
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
+        self._fit_canvas(client)
         if self._settings.shared:
             self._connect_shared(client)
         else:
             self._connect_tab(client)
 
     def on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._canvases.pop(client.client_id, None)
         if self._settings.shared:
             self._disconnect_shared(client)
             return
@@ -199,10 +217,12 @@ class SessionHub:
                 "later.", order=-1)
             return
         session = self._new_session(f"tab-{client.client_id}")
+        canvas = self._canvases.get(client.client_id) or self._fit_canvas(client)
         view, controller = self._attach(
             session, client.scene, client.gui, client.atomic, client.flush,
-            lambda w: fit_camera(client.camera, w.arrays.bounds))
-        panel = self._controls(client.gui, session, view, controller)
+            lambda w: canvas.set_world(w.arrays.bounds))
+        panel = self._controls(client.gui, session, view, controller, client.scene,
+                               lambda client_id: client_id == client.client_id)
         with self._lock:
             self._panels[client.client_id] = panel
         session.start()
@@ -218,8 +238,10 @@ class SessionHub:
 
     def _fit_all_cameras(self, world: WorldView) -> None:
         configure_viewer_camera(self._server, world.arrays.bounds)
-        for client in self._server.get_clients().values():
-            fit_camera(client.camera, world.arrays.bounds)
+        with self._lock:
+            canvases = list(self._canvases.values())
+        for canvas in canvases:
+            canvas.set_world(world.arrays.bounds)
 
     def _connect_shared(self, client: viser.ClientHandle) -> None:
         with self._lock:
@@ -259,7 +281,8 @@ class SessionHub:
             old_client = self._server.get_clients().get(previous)
             if old_client is not None:
                 self._add_viewer_widgets(old_client)
-        panel = self._controls(client.gui, session, view, controller)
+        panel = self._controls(client.gui, session, view, controller, self._server.scene,
+                               lambda client_id: client_id == self._presenter)
         with self._lock:
             self._panels[client.client_id] = panel
         log.info("client %s is the presenter", client.client_id)

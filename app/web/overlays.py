@@ -171,6 +171,11 @@ class RegionsView:
     def lit(self) -> set[str]:
         return set(self._lit or ())
 
+    @property
+    def config(self) -> RegionConfig:
+        """The regions as drawn (ring regions cut at the display extent)."""
+        return self._config
+
 
 def map_colours(q_map: QMap, quantity: MapQuantity) -> np.ndarray:
     """(n, 3) uint8 colour per cell: the greedy action's colour, or blue (+) / red (-) max Q."""

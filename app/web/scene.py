@@ -135,7 +135,7 @@ class WorldScene:
         self.world = world
         self._draw_world(world)
         self.robot = scene.add_frame("/robot", show_axes=False)
-        scene.add_cylinder(
+        self.body = scene.add_cylinder(  # draggable (app.web.explore)
             "/robot/body", radius=robot_radius, height=0.04, color=ROBOT_COLOUR,
             position=(0.0, 0.0, _ROBOT_Z),  # viser's cylinder axis is z already
             cast_shadow=False, receive_shadow=False,

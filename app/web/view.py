@@ -166,6 +166,7 @@ class SessionView:
         self.traces = TraceView(scene)
         self.info = InfoPanel(gui, world, config)
         self.followers: list[Callable[[SessionState], None]] = []  # e.g. a control panel
+        self.frame_followers: list[Callable[[Frame], None]] = []  # e.g. the explore highlight
         self._atomic = atomic
         self._flush = flush
         self._on_world = on_world
@@ -187,6 +188,8 @@ class SessionView:
             self.info.show(frame)
             for follow in list(self.followers):
                 follow(frame.state)
+            for follow_frame in list(self.frame_followers):
+                follow_frame(frame)
         # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
         # window (frames are already limited to the session's frame rate).
         self._flush()
