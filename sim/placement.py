@@ -22,6 +22,8 @@ from sim.kernels.noise import cut_holes, pieces_to_lines
 from sim.kernels.robot import clearance
 from sim.kernels.sensing import SensorBuffers, landmark_scan, observe, to_robot_frame
 from sim.simulator import Simulator
+from sim.validate import Reachability, reachability
+from sim.world import World
 
 Pose = tuple[float, float, float]
 
@@ -58,6 +60,42 @@ def placeable(arrays: WorldArrays, robot_radius: float, x: float, y: float) -> b
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
         return False
     return bool(clearance(x, y, arrays.walls) > robot_radius)
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """The places the robot can drive to: the cells connected to the goal
+    (``sim.validate.reachability``), not the insides of walled-off blocks."""
+
+    reach: Reachability
+    x0: float
+    y0: float
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether (x, y) is in a connected cell or next to one (cells are r / 4 wide)."""
+        reached = self.reach.reached
+        col = int((x - self.x0) / self.reach.cell_size)
+        row = int((y - self.y0) / self.reach.cell_size)
+        if not (0 <= row < reached.shape[0] and 0 <= col < reached.shape[1]):
+            return False
+        return bool(reached[max(0, row - 1):row + 2, max(0, col - 1):col + 2].any())
+
+
+_FREE: dict[tuple[int, float], tuple[World, FreeSpace]] = {}
+_FREE_KEPT = 16
+
+
+def free_space(world: World, robot_radius: float) -> FreeSpace:
+    """The world's :class:`FreeSpace` (computed once per world object and radius)."""
+    key = (id(world), robot_radius)
+    entry = _FREE.get(key)
+    if entry is None or entry[0] is not world:
+        if len(_FREE) >= _FREE_KEPT:
+            _FREE.pop(next(iter(_FREE)))
+        entry = (world, FreeSpace(reachability(world, robot_radius=robot_radius),
+                                  world.bounds.xmin, world.bounds.ymin))
+        _FREE[key] = entry
+    return entry[1]
 
 
 def sense_at(sim: Simulator, pose: Pose, frozen: FrozenNoise | None = None) -> None:

@@ -6,8 +6,10 @@
 //     viser moves its camera with W/A/D, Q/E and the arrows; those keys are taken here first.
 //   - hovering (or tapping) a bit chip of psi_r picks that bit in "Explain bit"; leaving
 //     the chips picks "off" again.
-//   - window.rlprLab.demo(name) / .lesson(name): start a demo or a lesson (the landing page's
-//     menus use them).
+//   - a tap on the scene is a click (viser 1.1.1 drags nodes by touch but makes no scene
+//     click of a tap): it places the robot or names a region, as a click does.
+//   - the header's "Demos" and "Lessons" menus (from /api/teaching), and /?demo=<slug> or
+//     /?lesson=<name>: press that demo's or lesson's button once the viewer has drawn it.
 "use strict";
 
 const DRIVE_KEYS = {
@@ -16,7 +18,9 @@ const DRIVE_KEYS = {
   KeyD: ["Drive", "right"], ArrowRight: ["Drive", "right"],
   KeyQ: ["Turn on the spot", "⟲ 15°"], KeyE: ["Turn on the spot", "⟳ 15°"],
 };
-const KEY_REPEAT_MS = 120; // a held key drives at most this often
+const PRESS_GAP_MS = 120;
+// Presses are spaced at least this far apart: viser's panel sends at most one message per
+// 50 ms and keeps only the newest of those waiting, so faster presses would be lost.
 
 function viewerDocument() {
   const frame = document.getElementById("viewer");
@@ -56,18 +60,34 @@ function typing(target) {
   return tag === "input" || tag === "textarea" || tag === "select" || target.isContentEditable;
 }
 
-let lastKey = 0;
+const presses = [];
+let pressing = false;
+function press(label, text) {
+  if (presses.length > 8) return; // a held key does not pile up presses
+  presses.push([label, text]);
+  if (!pressing) nextPress();
+}
+
+function nextPress() {
+  const next = presses.shift();
+  if (!next) {
+    pressing = false;
+    return;
+  }
+  pressing = true;
+  const doc = viewerDocument();
+  if (doc) clickButton(doc, next[0], next[1]);
+  setTimeout(nextPress, PRESS_GAP_MS);
+}
+
 function onKey(event) {
   const binding = DRIVE_KEYS[event.code];
   if (!binding || event.ctrlKey || event.metaKey || event.altKey || typing(event.target)) return;
   event.stopImmediatePropagation(); // before viser's camera keys (listeners on the document)
   event.preventDefault();
-  if (event.type !== "keydown") return;
-  const now = performance.now();
-  if (event.repeat && now - lastKey < KEY_REPEAT_MS) return;
-  lastKey = now;
-  const doc = viewerDocument();
-  if (doc) clickButton(doc, binding[0], binding[1]);
+  if (event.type === "keydown" && (!event.repeat || presses.length === 0)) {
+    press(binding[0], binding[1]);
+  }
 }
 
 let chipTimer = null;
@@ -89,8 +109,42 @@ function watchChips(doc) {
   doc.addEventListener("pointerout", (event) => {
     if (!chipOf(event.target) || chipOf(event.relatedTarget)) return;
     clearTimeout(chipTimer);
-    chipTimer = setTimeout(() => pickBit(doc, "off"), 600);
+    // the chips are redrawn whenever a bit changes: only a pointer that is really off
+    // every chip turns the explanation off
+    chipTimer = setTimeout(() => {
+      if (!doc.querySelector("[data-bit]:hover")) pickBit(doc, "off");
+    }, 600);
   }, true);
+}
+
+// a short, still, one-finger touch on the scene becomes the mouse click viser listens for
+const TAP_MS = 400, TAP_PX = 12;
+function watchTaps(doc) {
+  let tap = null;
+  doc.addEventListener("touchstart", (event) => {
+    const touch = event.touches[0];
+    tap = event.touches.length === 1 && event.target.tagName === "CANVAS"
+      ? { x: touch.clientX, y: touch.clientY, t: performance.now() } : null;
+  }, { capture: true, passive: true });
+  doc.addEventListener("touchmove", (event) => {
+    const touch = event.touches[0];
+    if (tap && (event.touches.length > 1 || Math.hypot(touch.clientX - tap.x,
+                                                        touch.clientY - tap.y) > TAP_PX)) {
+      tap = null;
+    }
+  }, { capture: true, passive: true });
+  doc.addEventListener("touchend", (event) => {
+    if (!tap || event.touches.length > 0 || performance.now() - tap.t > TAP_MS) return;
+    const { x, y } = tap;
+    tap = null;
+    const target = doc.elementFromPoint(x, y);
+    if (!target || target.tagName !== "CANVAS") return;
+    const options = { bubbles: true, cancelable: true, clientX: x, clientY: y, button: 0,
+                      pointerId: 1, pointerType: "mouse", isPrimary: true };
+    target.dispatchEvent(new PointerEvent("pointerdown", { ...options, buttons: 1 }));
+    target.dispatchEvent(new PointerEvent("pointerup", { ...options, buttons: 0 }));
+    target.dispatchEvent(new MouseEvent("click", { ...options, buttons: 0 }));
+  }, { capture: true, passive: true });
 }
 
 function attach() {
@@ -104,14 +158,75 @@ function attach() {
   if (doc.__rlprChips) return;
   doc.__rlprChips = true;
   watchChips(doc);
+  watchTaps(doc);
 }
 
 for (const type of ["keydown", "keyup"]) window.addEventListener(type, onKey, true);
 document.getElementById("viewer").addEventListener("load", attach);
 attach();
 
-window.rlprLab = {
-  // start demo NAME / lesson NAME by pressing its button in the panel (true if found)
-  demo: (name) => { const doc = viewerDocument(); return !!doc && clickButton(doc, null, name); },
-  lesson: (name) => { const doc = viewerDocument(); return !!doc && clickButton(doc, null, name); },
-};
+// --- demos and lessons: the header's menus, /?demo=<slug> and /?lesson=<name> -------------
+// They press the demo's or lesson's button in the panel, once the viewer has drawn it.
+function pressWhenReady(label, timeoutMs = 60000) {
+  const start = performance.now();
+  return new Promise((resolve) => {
+    const tryOnce = () => {
+      const doc = viewerDocument();
+      if (doc && clickButton(doc, null, label)) return resolve(true);
+      if (performance.now() - start > timeoutMs) return resolve(false);
+      setTimeout(tryOnce, 300);
+    };
+    tryOnce();
+  });
+}
+
+function menuItem(label, detail, onPick) {
+  const item = document.createElement("li");
+  const button = document.createElement("button");
+  button.type = "button";
+  button.textContent = label;
+  const small = document.createElement("small");
+  small.textContent = detail;
+  button.appendChild(small);
+  button.addEventListener("click", () => {
+    for (const menu of document.querySelectorAll(".menu")) menu.open = false;
+    onPick();
+  });
+  item.appendChild(button);
+  return item;
+}
+
+async function buildMenus() {
+  let teaching;
+  try {
+    const response = await fetch("/api/teaching");
+    if (!response.ok) throw new Error(`HTTP ${response.status}`);
+    teaching = await response.json();
+  } catch (error) {
+    for (const menu of document.querySelectorAll(".menu")) menu.hidden = true;
+    return;
+  }
+  const demos = document.querySelector("#demos ul");
+  for (const demo of teaching.demos) {
+    demos.appendChild(menuItem(demo.label, demo.text, () => pressWhenReady(demo.label)));
+  }
+  const lessons = document.querySelector("#lessons ul");
+  for (const lesson of teaching.lessons) {
+    const detail = `${lesson.steps} steps · ${lesson.summary}`;
+    lessons.appendChild(menuItem(lesson.label, detail, () => pressWhenReady(lesson.label)));
+  }
+  const params = new URLSearchParams(window.location.search);
+  const demo = teaching.demos.find((d) => d.slug === params.get("demo"));
+  const lesson = teaching.lessons.find((l) => l.name === params.get("lesson"));
+  if (demo) pressWhenReady(demo.label);
+  else if (lesson) pressWhenReady(lesson.label);
+}
+
+// a click outside an open menu closes it
+document.addEventListener("click", (event) => {
+  for (const menu of document.querySelectorAll(".menu")) {
+    if (menu.open && !menu.contains(event.target)) menu.open = false;
+  }
+});
+buildMenus();
+window.rlprLab = { press: (label) => pressWhenReady(label) };

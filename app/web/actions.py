@@ -16,7 +16,8 @@ import viser
 from app.errors import first_line
 from app.web.commands import Command, SetView
 from app.web.controller import TRANSFER_METHODS, SessionController
-from app.web.controls import by_person
+from app.web.controls import by_person, set_value
+from app.web.setup import Views
 from app.web.view import InfoPanel, ViewOptions
 
 log = logging.getLogger(__name__)
@@ -68,6 +69,17 @@ class ActionPanel:
         self._options.region_labels = bool(self.labels.value)
         self._options.q_map_quantity = (
             "max Q" if self.q_quantity.value == "max Q" else "greedy action")
+
+    def reflect_views(self, views: Views) -> None:
+        """A demo or lesson chose the views (app.web.stage): the boxes follow, and so do the
+        scene's options and the session's view."""
+        set_value(self.regions, views.regions)
+        set_value(self.labels, views.labels)
+        set_value(self.q_map, views.q_map)
+        set_value(self.q_heading, round(views.q_map_heading))
+        set_value(self.traces, views.traces)
+        self._on_client_view()
+        self._on_session_view()
 
     def _on_session_view(self) -> None:
         self._send(SetView(q_map=bool(self.q_map.value),

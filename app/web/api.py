@@ -14,8 +14,13 @@ from pydantic import BaseModel, Field
 from app.api.deps import WriteAccess
 from app.api.guard import media_type
 from app.web.context import Context
+from app.web.demos import DEMOS
 from app.web.jobs import JobInfo
+from app.web.lessons import LESSONS_DIR, load_lessons
 from app.web.session import Command, Pause, Play, Reset, Session, SessionState, SetSpeed, Step
+from app.web.stage import demo_policy_names
+from app.web.teaching import lesson_label
+from app.web.worlds import all_world_names
 
 router = APIRouter(prefix="/api")
 COMMAND_TIMEOUT = 10.0
@@ -105,6 +110,39 @@ def session_command(
         raise HTTPException(409, f"session {session_id!r} has closed") from None
     except TimeoutError:
         raise HTTPException(504, f"session {session_id!r} did not answer in time") from None
+
+
+class DemoInfo(BaseModel):
+    slug: str = Field(description="start it with /?demo=<slug>")
+    label: str = Field(description="its button in the panel's Demos folder")
+    text: str
+
+
+class LessonInfo(BaseModel):
+    name: str = Field(description="start it with /?lesson=<name>")
+    label: str = Field(description="its button in the panel's Lessons folder")
+    summary: str
+    steps: int
+
+
+class Teaching(BaseModel):
+    demos: list[DemoInfo]
+    lessons: list[LessonInfo]
+    problems: list[str] = Field(description="lesson files that did not load, one line each")
+
+
+@router.get("/teaching")
+def teaching(context: Context) -> Teaching:
+    """The demos and lessons the panel offers (the landing page's menus)."""
+    storage = context.storage or context.hub.storage
+    lessons, problems = load_lessons((LESSONS_DIR, storage.root / "lessons"),
+                                     all_world_names(storage), demo_policy_names())
+    return Teaching(
+        demos=[DemoInfo(slug=d.slug, label=d.label, text=d.text) for d in DEMOS],
+        lessons=[LessonInfo(name=name, label=lesson_label(k + 1, lesson),
+                            summary=lesson.summary, steps=len(lesson.steps))
+                 for k, (name, lesson) in enumerate(lessons.items())],
+        problems=problems)
 
 
 @router.get("/jobs")

@@ -30,6 +30,7 @@ from app.web.session import SessionState
 from app.web.view import status_markdown
 from app.web.worlds import WorldView, list_world_names, load_world_view
 from rlpr.regions import VARIANTS
+from sim.config import SimConfig
 
 MAX_SLIDER_SPEED = 200
 """The speed slider's range is 1 .. this many steps/s (its number box shows steps/s);
@@ -227,7 +228,6 @@ class ControlPanel:
             self.status.content = status_markdown(state)
 
         self._follow("learning", state.learning, lambda v: set_value(self.learning, v))
-        self._follow("speed", state.steps_per_second, self._show_speed)
         self._follow("variant", state.variant, lambda v: set_value(self.variant, v))
         self._follow("world", state.world, self._show_world)
         self._follow("grlpr", state.learn.grlpr, self._show_grlpr)
@@ -243,11 +243,19 @@ class ControlPanel:
             self.world.options = (*self.world.options, name)
         set_value(self.world, name)
 
-    def _show_speed(self, speed: float | None) -> None:
-        """A demo or lesson set the speed: the slider and the box follow."""
+    # --- a demo or lesson set these (app.web.stage); the widgets follow ----------------
+    def reflect_speed(self, speed: float | None) -> None:
         set_value(self.fastest, speed is None)
-        if speed is not None and 1 <= speed <= MAX_SLIDER_SPEED:
-            set_value(self.speed, round(speed))
+        if speed is not None:
+            set_value(self.speed, min(max(round(speed), 1), MAX_SLIDER_SPEED))
+
+    def reflect_noise(self, sim: SimConfig) -> None:
+        self._sim = sim
+        set_value(self.perfect, sim.rho is None)
+        if sim.rho is not None:
+            set_value(self.rho, sim.rho)
+        set_value(self.prolongation, sim.prolongation)
+        set_value(self.sigma, sim.sigma)
 
     def _show_grlpr(self, grlpr: bool) -> None:
         """Loading or transferring a policy switches GRLPR; the sliders only ever change here

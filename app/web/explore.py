@@ -25,14 +25,14 @@ from typing import Any
 import viser
 
 from app.web.commands import Command, Drive, FreezeNoise, Pause, Place, Play, Turn
-from app.web.controls import by_person
+from app.web.controls import by_person, set_value
 from app.web.explain import describe_bit, describe_region, pieces_setting_bit, region_at
 from app.web.highlight import BitHighlight
 from app.web.session import Frame, SessionState
 from app.web.view import SessionView
 from rlpr.regions import Variant, num_bits
 from sim.config import FORWARD, TURN_LEFT, TURN_RIGHT
-from sim.placement import placeable
+from sim.placement import free_space, placeable
 
 Send = Callable[[Command], Any]
 DRIVE = {"forward": FORWARD, "left": TURN_LEFT, "right": TURN_RIGHT}
@@ -48,14 +48,16 @@ class ExplorePanel:
 
     def __init__(self, gui: viser.GuiApi, scene: viser.SceneApi, send: Send,
                  view: SessionView, state: SessionState, *,
-                 steers: Callable[[int], bool], order: float = 0.3) -> None:
+                 steers: Callable[[int], bool], order: float = 0.55) -> None:
         """``steers(client_id)``: whether that client's gestures count (the tab itself, or
-        the presenter in shared mode)."""
+        the presenter in shared mode). The folder comes right after "What the robot sees"
+        (order 0.5): its readout changes height, which must not move the bit chips above."""
         self._send = send
         self._view = view
         self._scene = scene
         self._steers = steers
         self._lock = threading.Lock()
+        self._drawing = threading.Lock()  # one refresh at a time (session and GUI threads)
         self._state = state
         self._frame: Frame | None = None
         self._pending: tuple[float, float, float] | None = None
@@ -127,6 +129,26 @@ class ExplorePanel:
             self._selection = None if value == OFF or not value.isdigit() else ("bit", int(value))
         self._refresh()
 
+    def reflect_explore(self, explain_bit: int | str | None, freeze: bool | None,
+                        hand_learning: bool | None = None) -> None:
+        """A demo or lesson chose these (app.web.stage); None leaves them."""
+        if freeze is not None:
+            set_value(self.freeze, freeze)
+        if hand_learning is not None:
+            set_value(self.learn_steps, hand_learning)
+        if explain_bit is not None:
+            value = str(explain_bit)
+            if value not in self.explain.options:
+                value = OFF
+            set_value(self.explain, value)
+            self._on_explain(value)
+
+    @property
+    def selection(self) -> tuple[str, int | str] | None:
+        """What "Explain" shows: ("bit", k), ("region", name) or None."""
+        with self._lock:
+            return self._selection
+
     # --- gestures in the scene ----------------------------------------------------------
     async def _on_body_drag(self, event: viser.SceneNodeDragEvent[Any]) -> None:
         if not self._allowed(event):
@@ -172,8 +194,9 @@ class ExplorePanel:
     def _place(self, pose: tuple[float, float, float]) -> None:
         """Send ``pose`` (if the robot fits there); while an earlier one is not applied yet,
         keep only the newest."""
-        world = self._view.world.world
-        if not placeable(world.arrays, self._state.sim.robot_radius, pose[0], pose[1]):
+        world, radius = self._view.world.world, self._state.sim.robot_radius
+        if not (placeable(world.arrays, radius, pose[0], pose[1])
+                and free_space(world.world, radius).contains(pose[0], pose[1])):
             return  # the robot stops at the wall the pointer crosses
         with self._lock:
             self._pending = pose
@@ -201,6 +224,10 @@ class ExplorePanel:
         self._refresh()
 
     def _refresh(self) -> None:
+        with self._drawing:
+            self._redraw()
+
+    def _redraw(self) -> None:
         frame = self._frame
         with self._lock:
             selection = self._selection

@@ -29,6 +29,7 @@ from app.web.learner import NEAR_DEPTH
 from app.web.scene import configure_viewer_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
+from app.web.teaching import TeachingPanel
 from app.web.view import SessionView
 from app.web.viewport import CanvasFit
 from app.web.worlds import WorldView
@@ -49,8 +50,10 @@ class _Controls:
     controls: ControlPanel
     actions: ActionPanel
     explore: ExplorePanel
+    teaching: TeachingPanel
 
     def remove(self) -> None:
+        self.teaching.remove()
         self.controls.remove()
         self.actions.remove()
         self.explore.remove()
@@ -99,6 +102,17 @@ class SessionHub:
     def get(self, session_id: str) -> Session | None:
         with self._lock:
             return self._sessions.get(session_id)
+
+    def panel(self, session_id: str) -> _Controls | None:
+        """The steering panel of a session (its tab's, or the presenter's): controls,
+        explore, demos and lessons (tests drive them)."""
+        with self._lock:
+            if session_id == SHARED_SESSION_ID:
+                client = self._presenter
+            else:
+                client = int(session_id.removeprefix("tab-")) if session_id.startswith(
+                    "tab-") and session_id[4:].isdigit() else None
+            return None if client is None else self._panels.get(client)
 
     def controller(self, session_id: str) -> SessionController | None:
         """Training, policies and transfer of a session (for the REST API and tests)."""
@@ -167,8 +181,14 @@ class SessionHub:
         actions = ActionPanel(gui, session.send, controller, view.options, view.info,
                               session.state.world)
         explore = ExplorePanel(gui, scene, session.send, view, session.state, steers=steers)
+        teaching = TeachingPanel(gui, scene, view, controller, controls, actions, explore)
         view.followers[:] = [controls.show]
-        return _Controls(controls, actions, explore)
+        return _Controls(controls, actions, explore, teaching)
+
+    def canvas(self, client_id: int) -> CanvasFit | None:
+        """How a client's camera is fitted to its canvas (tests look at it)."""
+        with self._lock:
+            return self._canvases.get(client_id)
 
     def _fit_canvas(self, client: viser.ClientHandle) -> CanvasFit:
         """Keep ``client``'s camera fitted to the world and its canvas (app.web.viewport)."""

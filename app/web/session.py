@@ -324,6 +324,7 @@ class Session:
         self._learner.agent.learning = old.learning
         self._learner.agent.episode = old.episode
         self._new_episode()
+        self._learner.agent.freeze_noise(old.noise_frozen)  # keeps "Freeze noise" true
 
     def _adopt(self, command: AdoptPolicy) -> None:
         old = self._learner.agent
@@ -336,6 +337,7 @@ class Session:
         agent.learning = old.learning if command.learning is None else command.learning
         agent.episode = old.episode
         self._new_episode()
+        agent.freeze_noise(old.noise_frozen)
 
     def _restart_clock(self) -> None:
         self._play_origin, self._play_done = time.monotonic(), 0

@@ -3,10 +3,12 @@
 Every client reports its canvas size with its camera (``client.camera.image_width`` and
 ``image_height``); when the size changes (the page loads, the window or the phone turns, the
 panel is docked or undocked) the camera is fitted again: straight down, the whole world in
-view, centred. On a narrow screen (a phone) viser shows the panel as a sheet over the bottom
-of the view: the panel starts minimized there (a bar at the bottom; tap it to open), and the
-world is fitted into the part of the canvas above that bar. A person's own zoom or orbit
-keeps the size, so it is left alone.
+view, centred. A portrait canvas is a phone or a tablet held upright: on a phone viser shows
+the panel as a sheet over the lower part of the view (below 576 CSS pixels of width; it
+covers up to about 60 % of the height), so there the world is fitted into the top
+:data:`PORTRAIT_TOP` of the canvas, above the sheet. (The size comes in device pixels,
+without the pixel ratio, so the canvas's shape is what can be told apart, not its CSS
+width.) A person's own zoom or orbit keeps the size, so it is left alone.
 """
 
 from __future__ import annotations
@@ -20,11 +22,10 @@ import viser
 
 from app.web.scene import CAMERA_FOV
 
-NARROW = 576
-"""Canvas width (px) below which viser lays the panel out as a bottom sheet (Mantine's "xs"
-breakpoint, 36em)."""
-BOTTOM_BAR = 64
-"""Height (px) of the minimized bottom sheet on a narrow screen (3.5em plus its margin)."""
+PORTRAIT = 0.8
+"""A canvas narrower than this times its height counts as portrait (phone-like)."""
+PORTRAIT_TOP = 0.4
+"""Share of a portrait canvas's height (from the top) the world is fitted into."""
 MARGIN = 1.08
 """The world's half extent is fitted with this much room around it."""
 
@@ -35,7 +36,7 @@ def camera_for(bounds: np.ndarray, width: int, height: int, *, bottom: int = 0,
     above in a ``width`` x ``height`` canvas whose lowest ``bottom`` pixels are covered."""
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     width, height = max(int(width), 1), max(int(height), 1)
-    visible = max(height - bottom, height // 3)  # pixels left for the world
+    visible = max(height - bottom, height // 4)  # pixels left for the world
     aspect = width / visible
     # half the view's height at z = 0 must hold the world in the visible part
     half_visible = max((ymax - ymin) / 2, (xmax - xmin) / 2 / aspect) * MARGIN
@@ -64,7 +65,6 @@ class CanvasFit:
         self._client = client
         self._bounds = np.asarray(bounds, float)
         self._size: tuple[int, int] | None = None
-        self._narrow_seen = False
         self._lock = threading.Lock()
         self.fits = 0  # how often it fitted (what tests look at)
         client.camera.on_update(self._on_camera)
@@ -86,16 +86,13 @@ class CanvasFit:
             if size == self._size or min(size) <= 0:
                 return
             self._size = size
-            first_narrow = size[0] < NARROW and not self._narrow_seen
-            self._narrow_seen |= size[0] < NARROW
-        if first_narrow:
-            self._client.gui.main_panel.minimize()
         self._fit(size)
 
     def _fit(self, size: tuple[int, int]) -> None:
         width, height = size
+        portrait = width < PORTRAIT * height
         fit(self._client.camera, self._bounds, width, height,
-            BOTTOM_BAR if width < NARROW else 0)
+            round((1 - PORTRAIT_TOP) * height) if portrait else 0)
         self.fits += 1
 
 
