@@ -149,7 +149,8 @@ class Companion:
         self._trail_node = scene.add_line_segments(
             "/companion_trail", np.zeros((1, 2, 3), np.float32), line_colour(COMPANION_COLOUR),
             thickness=0.03, visible=False)
-        self._nodes = [self._frame, body, heading, self._trail_node]
+        del body, heading  # removed with their parent frame
+        self._nodes = [self._frame, self._trail_node]
 
     def _draw(self, frame: Frame) -> None:
         agent = self._agent

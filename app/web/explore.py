@@ -30,7 +30,7 @@ from app.web.explain import describe_bit, describe_region, pieces_setting_bit, r
 from app.web.highlight import BitHighlight
 from app.web.session import Frame, SessionState
 from app.web.view import SessionView
-from rlpr.regions import Variant, num_bits
+from rlpr.regions import Variant, num_bits, regions
 from sim.config import FORWARD, TURN_LEFT, TURN_RIGHT
 from sim.placement import free_space, placeable
 
@@ -219,8 +219,12 @@ class ExplorePanel:
         if frame.variant != self._variant:
             self._variant = frame.variant
             self.explain.options = self._bit_options(frame.variant)
-            with self._lock:
-                self._selection = None
+            names = {r.name for r in regions(frame.variant)}
+            with self._lock:  # keep what exists in the new variant too
+                kind, what = self._selection or ("", "")
+                if (kind == "bit" and int(what) >= num_bits(frame.variant)) or \
+                        (kind == "region" and what not in names):
+                    self._selection = None
         self._refresh()
 
     def _refresh(self) -> None:

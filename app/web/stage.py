@@ -2,7 +2,9 @@
 the panel's widgets following them (a demo, a lesson step).
 
 The commands go to the session's queue in one go, so they apply in order before its next
-step; :meth:`Stage.apply` returns once the last one has been applied. The widgets that
+step; :meth:`Stage.apply` returns once the last one has been applied. A setup with a new
+policy or world cancels the session's background training (its table would replace the new
+one when it ends). The widgets that
 belong to the panel (noise sliders, speed, view checkboxes, "Explain bit", "Freeze noise")
 are set from here too, so the panel shows what the setup chose.
 """
@@ -11,7 +13,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from concurrent.futures import Future
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -19,6 +20,7 @@ from typing import Protocol
 
 from app.web.commands import (
     AdoptPolicy,
+    Command,
     FreezeNoise,
     Pause,
     Play,
@@ -95,42 +97,54 @@ class Stage:
         policy came from ("demo ...", "lesson ...")."""
         with self._lock:
             session = self.controller.session
-            state = session.state
-            world = self.controller.open_world(setup.world) if setup.world else None
-            adopt = self._adopt(setup, state, label) if setup.policy else None
-            send = session.send
-            last: Future[SessionState] = send(Pause())
-            if world is not None and world.name != state.world:
-                send(SetWorld(world))
-            if setup.noise is not None:
-                sim = state.sim.model_copy(update=setup.noise.model_dump())
-                send(SetConfig(sim))
-                self.panel.reflect_noise(sim)
-            if adopt is not None:
-                send(adopt)
-            elif setup.learning is not None:
-                send(SetLearning(setup.learning))
-            if setup.views is not None:
-                self.panel.reflect_views(setup.views)
-            if setup.pose is not None:  # (a new world or policy starts a new episode anyway)
-                send(Reset(setup.pose_radians()))
-            if setup.freeze_noise is not None:
-                send(FreezeNoise(setup.freeze_noise))
-            if setup.speed is not None:
-                speed = setup.speed_steps()
-                send(SetSpeed(speed))
-                self.panel.reflect_speed(speed)
-            if setup.companion is not None:
-                self.companion.set_policy(None if setup.companion == "none" else
-                                          setup.companion)
-            self.panel.reflect_explore(setup.explain_bit, setup.freeze_noise,
-                                       setup.hand_learning)
-            if setup.play:
-                last = send(Play())
-            state = last.result(TIMEOUT)
+            commands = self._commands(setup, session.state, label)
+            if any(isinstance(c, AdoptPolicy | SetWorld) for c in commands):
+                # a training still running would replace the new table when it ends
+                self.controller.jobs.cancel_owner(session.id)
+            futures = [session.send(command) for command in commands]
+            self._reflect(setup, commands)
+            state = futures[-1].result(TIMEOUT)  # applied in order: the last one is the state
         if setup.background_training:
             self.controller.train(setup.background_training)
         return state
+
+    def _commands(self, setup: Setup, state: SessionState, label: str) -> list[Command]:
+        """The session's commands for ``setup``, in the order they must apply."""
+        world = self.controller.open_world(setup.world) if setup.world else None
+        adopt = self._adopt(setup, state, label) if setup.policy else None
+        if setup.companion not in (None, "none"):
+            self.policies(str(setup.companion))  # a companion that cannot load fails here
+        commands: list[Command] = [Pause()]
+        if world is not None and world.name != state.world:
+            commands.append(SetWorld(world))
+        if setup.noise is not None:
+            commands.append(SetConfig(state.sim.model_copy(update=setup.noise.model_dump())))
+        if adopt is not None:
+            commands.append(adopt)
+        elif setup.learning is not None:
+            commands.append(SetLearning(setup.learning))
+        if setup.pose is not None:  # (a new world or policy starts a new episode anyway)
+            commands.append(Reset(setup.pose_radians()))
+        if setup.freeze_noise is not None:
+            commands.append(FreezeNoise(setup.freeze_noise))
+        if setup.speed is not None:
+            commands.append(SetSpeed(setup.speed_steps()))
+        if setup.play:
+            commands.append(Play())
+        return commands
+
+    def _reflect(self, setup: Setup, commands: list[Command]) -> None:
+        """The panel's widgets and the companion follow the setup."""
+        for command in commands:
+            if isinstance(command, SetConfig):
+                self.panel.reflect_noise(command.config)
+            elif isinstance(command, SetSpeed):
+                self.panel.reflect_speed(command.steps_per_second)
+        if setup.views is not None:
+            self.panel.reflect_views(setup.views)
+        if setup.companion is not None:
+            self.companion.set_policy(None if setup.companion == "none" else setup.companion)
+        self.panel.reflect_explore(setup.explain_bit, setup.freeze_noise, setup.hand_learning)
 
     def _adopt(self, setup: Setup, state: SessionState, label: str) -> AdoptPolicy:
         if setup.policy == NEW_LEARNER:

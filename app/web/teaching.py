@@ -34,6 +34,10 @@ from sim.config import SimConfig
 log = logging.getLogger(__name__)
 
 
+DEMOS_INTRO = "One click sets world, noise, policy, views and speed, and plays."
+LESSONS_INTRO = "Short guided lessons on the paper, a few steps each: pick one."
+
+
 def lesson_label(number: int, lesson: Lesson) -> str:
     return f"{number} · {lesson.title}"
 
@@ -69,16 +73,14 @@ class TeachingPanel:
         folders = lesson_dirs or (LESSONS_DIR, controller.storage.root / "lessons")
         self.lessons, problems = load_lessons(folders, controller.world_names(),
                                               demo_policy_names())
-        self._demos_folder = gui.add_folder("Demos", order=-0.6)
+        self._demos_folder = gui.add_folder("Demos", order=-0.5)
         with self._demos_folder:
-            self.demo_text = gui.add_markdown("One click sets world, noise, policy, views "
-                                              "and speed, and plays.")
+            self.demo_text = gui.add_markdown(DEMOS_INTRO)
             self.demo_buttons = [self._demo_button(gui, d) for d in DEMOS]
             self.two_robots = gui.add_markdown("")
-        self._lessons_folder = gui.add_folder("Lessons", order=-0.5)
+        self._lessons_folder = gui.add_folder("Lessons", order=-0.6)  # a step's text on top
         with self._lessons_folder:
-            self.step_text = gui.add_markdown(
-                "Short guided lessons on the paper, a few steps each: pick one.")
+            self.step_text = gui.add_markdown(LESSONS_INTRO)
             self.previous = gui.add_button("Previous step", icon=viser.Icon.ARROW_LEFT,
                                            visible=False)
             self.next = gui.add_button("Next step", icon=viser.Icon.ARROW_RIGHT, visible=False)
@@ -129,6 +131,7 @@ class TeachingPanel:
             raise ValueError(f"no lesson {name!r} (lessons: {', '.join(self.lessons)})")
         with self._lock:
             self._running = _Running(name, lesson)
+        self.demo_text.content = DEMOS_INTRO
         self._show_step()
 
     @property
@@ -181,7 +184,7 @@ class TeachingPanel:
         with self._lock:
             stopped, self._running = self._running is not None, None
         if stopped:
-            self.step_text.content = "Short guided lessons on the paper, a few steps each."
+            self.step_text.content = LESSONS_INTRO
             self.previous.visible = self.next.visible = False
 
     # --- applying and following -----------------------------------------------------------
