@@ -19,7 +19,7 @@ from browser_support import (
     sessions,
     wait_for,
 )
-from playwright.sync_api import BrowserContext, FrameLocator, Page, Playwright, expect
+from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web.demos import DEMOS, Demo
 from app.web.lessons import Lesson
@@ -68,7 +68,7 @@ def pick(page: Page, menu: str, label: str) -> None:
 def test_the_landing_page_offers_every_demo_and_lesson(
     live: LiveApp, tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, _, session = tab
+    page, _, _session = tab
     listed = httpx.get(f"{live.url}api/teaching", timeout=10).json()
     assert [d["slug"] for d in listed["demos"]] == [d.slug for d in DEMOS]
     assert len(listed["lessons"]) >= 5 and listed["problems"] == []
