@@ -80,6 +80,11 @@ def open_viewer(browser: BrowserContext, live: LiveApp, path: str = "") -> tuple
     return page, viewer
 
 
+def state_of(live: LiveApp, session: Session) -> dict[str, Any]:
+    """What /api/sessions reports for ``session``."""
+    return next(s for s in sessions(live) if s["id"] == session.id)
+
+
 def sessions(live: LiveApp) -> list[dict[str, Any]]:
     response = httpx.get(f"{live.url}api/sessions", timeout=10)
     response.raise_for_status()

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
-from playwright.sync_api import BrowserContext, Page, sync_playwright
+from playwright.sync_api import BrowserContext, Page, Playwright, sync_playwright
 
 from app.web import WebSettings
 from app.web.live import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
@@ -67,3 +68,40 @@ def screenshot(request: pytest.FixtureRequest) -> Callable[[Page, str], Path]:
         return path
 
     return take
+
+
+# --- module-scoped app and browser for the teaching tests (tests/browser_support.py) --------
+@pytest.fixture(scope="module")
+def module_live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
+    """The app for a whole test module (its own data folder)."""
+    from browser_support import live_server
+
+    with live_server(tmp_path_factory.mktemp("data")) as app:
+        yield app
+
+
+@pytest.fixture(scope="module")
+def module_playwright() -> Iterator[Playwright]:
+    from browser_support import playwright_session
+
+    with playwright_session() as session:
+        yield session
+
+
+@pytest.fixture(scope="module")
+def module_browser(module_playwright: Playwright, tmp_path_factory: pytest.TempPathFactory
+                   ) -> Iterator[BrowserContext]:
+    """One Chromium (1024 x 700) for a whole test module."""
+    from browser_support import chromium
+
+    with chromium(module_playwright, tmp_path_factory.mktemp("profile")) as context:
+        yield context
+
+
+@pytest.fixture(scope="module")
+def module_tab(module_browser: BrowserContext, module_live: LiveApp) -> tuple[Page, Any, Any]:
+    """The landing page connected, its viewer frame, and the tab's session."""
+    from browser_support import newest_session, open_viewer
+
+    page, viewer = open_viewer(module_browser, module_live)
+    return page, viewer, newest_session(module_live)

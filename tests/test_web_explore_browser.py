@@ -15,12 +15,11 @@ from browser_support import (
     Projection,
     chromium,
     drag,
-    live_server,
     newest_session,
     open_viewer,
-    playwright_session,
     screenshot,
     sessions,
+    state_of,
     touch_drag,
     wait_for,
 )
@@ -33,124 +32,98 @@ from app.web.session import Session
 pytestmark = pytest.mark.browser
 CENTRED = (3.0, 5.0, 0.0)  # office: the middle of the 2 m corridor, heading +x
 
-
-@pytest.fixture(scope="module")
-def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
-    with live_server(tmp_path_factory.mktemp("data")) as app:
-        yield app
+state = state_of  # what /api/sessions says of a session
 
 
-@pytest.fixture(scope="module")
-def playwright() -> Iterator[Playwright]:
-    with playwright_session() as session:
-        yield session
-
-
-@pytest.fixture(scope="module")
-def browser(playwright: Playwright, tmp_path_factory: pytest.TempPathFactory
-            ) -> Iterator[BrowserContext]:
-    with chromium(playwright, tmp_path_factory.mktemp("profile")) as context:
-        yield context
-
-
-@pytest.fixture(scope="module")
-def tab(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator, Session]:
-    page, viewer = open_viewer(browser, live)
-    return page, viewer, newest_session(live)
-
-
-def state(live: LiveApp, session: Session) -> dict:
-    return next(s for s in sessions(live) if s["id"] == session.id)
-
-
-def at(live: LiveApp, session: Session, pose: tuple[float, float, float]) -> None:
+def at(module_live: LiveApp, session: Session, pose: tuple[float, float, float]) -> None:
     session.send(Pause())
     session.send(Reset(pose)).result(10)
-    wait_for(lambda: state(live, session)["pose"][:2] == list(pose[:2]), what="the pose")
+    wait_for(lambda: state(module_live, session)["pose"][:2] == list(pose[:2]), what="the pose")
 
 
 def test_dragging_the_robot_lights_another_region_without_a_step(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
-    at(live, session, CENTRED)
-    view = live.context.hub.view(session.id)
+    page, viewer, session = module_tab
+    at(module_live, session, CENTRED)
+    view = module_live.context.hub.view(session.id)
     assert view is not None
     wait_for(lambda: "R2" in view.regions.lit, what="the corridor's regions")
     assert "R9" not in view.regions.lit
-    steps = state(live, session)["total_steps"]
+    steps = state(module_live, session)["total_steps"]
     screenshot(page, "explore-before-drag")
-    where = Projection(page, live, session.id)
+    where = Projection(page, module_live, session.id)
     drag(page, where.page_point(3.0, 5.0), where.page_point(3.4, 4.55))
-    x, y, theta = wait_for(lambda: state(live, session)["pose"][1] < 4.7 and
-                           state(live, session)["pose"], what="the dragged pose")
+    x, y, theta = wait_for(lambda: state(module_live, session)["pose"][1] < 4.7 and
+                           state(module_live, session)["pose"], what="the dragged pose")
     assert (x, y) == pytest.approx((3.4, 4.55), abs=0.08) and theta == pytest.approx(0.0)
     wait_for(lambda: "R9" in view.regions.lit, what="R9 lit next to the wall")
     expect(viewer.locator('[data-bit="6"][data-on="1"]')).to_be_visible()
-    assert state(live, session)["total_steps"] == steps  # no step was taken
+    assert state(module_live, session)["total_steps"] == steps  # no step was taken
     page.wait_for_timeout(600)
     screenshot(page, "explore-after-drag")
 
 
-def test_the_knob_turns_the_robot(live: LiveApp, tab: tuple[Page, FrameLocator, Session]
-                                  ) -> None:
-    page, _, session = tab
-    at(live, session, CENTRED)
-    where = Projection(page, live, session.id)
+def test_the_knob_turns_the_robot(
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
+) -> None:
+    page, _, session = module_tab
+    at(module_live, session, CENTRED)
+    where = Projection(page, module_live, session.id)
     drag(page, where.page_point(3.55, 5.0), where.page_point(3.0, 6.0), moves=10)
-    theta = wait_for(lambda: abs(state(live, session)["pose"][2]) > 0.5 and
-                     state(live, session)["pose"][2], what="a new heading")
+    theta = wait_for(lambda: abs(state(module_live, session)["pose"][2]) > 0.5 and
+                     state(module_live, session)["pose"][2], what="a new heading")
     assert theta == pytest.approx(math.pi / 2, abs=0.15)
-    assert state(live, session)["pose"][:2] == pytest.approx(CENTRED[:2])
+    assert state(module_live, session)["pose"][:2] == pytest.approx(CENTRED[:2])
 
 
 def test_a_click_places_the_robot_or_names_a_region(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
-    at(live, session, CENTRED)
-    where = Projection(page, live, session.id)
+    page, viewer, session = module_tab
+    at(module_live, session, CENTRED)
+    where = Projection(page, module_live, session.id)
     page.mouse.click(*where.page_point(4.0, 5.0))  # 1 m ahead: in R4
     expect(viewer.get_by_text("R4 (front, ring region)")).to_be_visible()
-    assert state(live, session)["pose"][:2] == list(CENTRED[:2])
+    assert state(module_live, session)["pose"][:2] == list(CENTRED[:2])
     page.mouse.click(*where.page_point(10.0, 5.0))  # far along the corridor: the floor
-    wait_for(lambda: state(live, session)["pose"][0] > 9.5, what="the robot placed there")
-    assert state(live, session)["pose"][:2] == pytest.approx((10.0, 5.0), abs=0.08)
+    wait_for(lambda: state(module_live, session)["pose"][0] > 9.5, what="the robot placed there")
+    assert state(module_live, session)["pose"][:2] == pytest.approx((10.0, 5.0), abs=0.08)
     page.mouse.click(*where.page_point(4.0, 8.0))  # inside the wall block: not placed
     page.wait_for_timeout(800)
-    assert state(live, session)["pose"][0] > 9.5
+    assert state(module_live, session)["pose"][0] > 9.5
 
 
 def test_keys_drive_the_robot_and_not_the_camera(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, _, session = tab
-    at(live, session, CENTRED)
-    camera = live.context.viser_server.get_clients()[int(session.id[4:])].camera
+    page, _, session = module_tab
+    at(module_live, session, CENTRED)
+    camera = module_live.context.viser_server.get_clients()[int(session.id[4:])].camera
     before_camera = np.array(camera.position)
-    steps = state(live, session)["total_steps"]
+    steps = state(module_live, session)["total_steps"]
     page.locator("header h1").click()  # focus on the page, not on a widget
     for key in ("w", "ArrowUp", "a", "d", "ArrowLeft"):
         page.keyboard.press(key)
         page.wait_for_timeout(250)  # a person's pace; the page spaces presses by 120 ms
-    wait_for(lambda: state(live, session)["total_steps"] == steps + 5, what="five steps")
-    after = state(live, session)
+    wait_for(lambda: state(module_live, session)["total_steps"] == steps + 5, what="five steps")
+    after = state(module_live, session)
     assert after["pose"][0] > CENTRED[0] + 0.3  # it drove east
     last = session.call(lambda learner: learner.last).result(10)
     assert last.action == 1 and last.td_error == 0.0  # left, and a hand step learns nothing
     page.keyboard.press("q")  # turn on the spot: no step
-    wait_for(lambda: state(live, session)["pose"][2] != after["pose"][2], what="a turn")
-    assert state(live, session)["total_steps"] == steps + 5
+    wait_for(lambda: state(module_live, session)["pose"][2] != after["pose"][2], what="a turn")
+    assert state(module_live, session)["total_steps"] == steps + 5
     page.wait_for_timeout(300)
     np.testing.assert_allclose(np.array(camera.position), before_camera)
 
 
 def test_hovering_a_bit_chip_explains_it(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
-    at(live, session, (3.0, 4.5, 0.0))  # next to the right wall: tau(R9) on
-    panel = live.context.hub.panel(session.id)
+    page, viewer, session = module_tab
+    at(module_live, session, (3.0, 4.5, 0.0))  # next to the right wall: tau(R9) on
+    panel = module_live.context.hub.panel(session.id)
     assert panel is not None
     explore = panel.explore
     viewer.locator('[data-bit="6"]').hover()
@@ -166,20 +139,20 @@ def test_hovering_a_bit_chip_explains_it(
 
 
 def test_freeze_noise_keeps_the_scan_while_the_robot_is_moved(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
+    page, viewer, session = module_tab
     session.send(SetConfig(session.config.model_copy(update={"rho": 20}))).result(10)
-    at(live, session, CENTRED)
+    at(module_live, session, CENTRED)
 
     def pieces() -> np.ndarray:
         return session.call(lambda learner: learner.observation().lines_world).result(10)
 
     def turn_on_the_spot() -> None:
-        heading = state(live, session)["pose"][2]
+        heading = state(module_live, session)["pose"][2]
         page.locator("header h1").click()
         page.keyboard.press("e")
-        wait_for(lambda: state(live, session)["pose"][2] != heading, what="a turn")
+        wait_for(lambda: state(module_live, session)["pose"][2] != heading, what="a turn")
 
     viewer.get_by_role("checkbox", name="Freeze noise").check()
     wait_for(lambda: session.call(lambda learner: learner.agent.noise_frozen).result(10),
@@ -197,16 +170,16 @@ def test_freeze_noise_keeps_the_scan_while_the_robot_is_moved(
 
 
 def test_the_camera_is_fitted_again_when_the_window_changes_size(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, _, session = tab
-    canvas = live.context.hub.canvas(int(session.id[4:]))
+    page, _, session = module_tab
+    canvas = module_live.context.hub.canvas(int(session.id[4:]))
     assert canvas is not None and canvas.fits >= 1
     fits = canvas.fits
     page.set_viewport_size({"width": 1280, "height": 560})
     wait_for(lambda: canvas.fits > fits, what="a new fit")
     page.wait_for_timeout(800)
-    where = Projection(page, live, session.id)
+    where = Projection(page, module_live, session.id)
     for corner in ((0.0, 0.0), (14.0, 0.0), (0.0, 10.0), (14.0, 10.0)):
         assert where.inside(*corner), corner
     screenshot(page, "explore-resized")
@@ -214,40 +187,41 @@ def test_the_camera_is_fitted_again_when_the_window_changes_size(
 
 
 @pytest.fixture(scope="module")
-def phone(playwright: Playwright, browser: BrowserContext,
+def phone(module_playwright: Playwright, module_browser: BrowserContext,
           tmp_path_factory: pytest.TempPathFactory) -> Iterator[BrowserContext]:
-    browser.close()  # one Chromium at a time: SwiftShader takes both cores
-    with chromium(playwright, tmp_path_factory.mktemp("phone"),
+    module_browser.close()  # one Chromium at a time: SwiftShader takes both cores
+    with chromium(module_playwright, tmp_path_factory.mktemp("phone"),
                   viewport={"width": 390, "height": 844}, has_touch=True,
                   is_mobile=True) as context:
         yield context
 
 
 def test_on_a_phone_the_world_fits_above_the_panel_and_a_tap_places_the_robot(
-    live: LiveApp, phone: BrowserContext
+    module_live: LiveApp, phone: BrowserContext
 ) -> None:
-    known = {s["id"] for s in sessions(live)}
-    page, _viewer = open_viewer(phone, live)
-    session = newest_session(live, known)
-    canvas = wait_for(lambda: live.context.hub.canvas(int(session.id[4:])),
+    known = {s["id"] for s in sessions(module_live)}
+    page, _viewer = open_viewer(phone, module_live)
+    session = newest_session(module_live, known)
+    canvas = wait_for(lambda: module_live.context.hub.canvas(int(session.id[4:])),
                       what="the canvas fit")
     wait_for(lambda: canvas.fits >= 1 and canvas.size is not None and
              canvas.size[0] < canvas.size[1], what="a portrait canvas fitted")
-    at(live, session, CENTRED)
+    at(module_live, session, CENTRED)
     page.wait_for_timeout(1500)
-    where = Projection(page, live, session.id)
+    where = Projection(page, module_live, session.id)
     for corner in ((0.0, 0.0), (14.0, 0.0), (0.0, 10.0), (14.0, 10.0)):
         assert where.inside(*corner), corner  # the whole world is in view
         # ... and in the upper part, above the panel's sheet
         assert where.page_point(*corner)[1] < where.rect[1] + 0.45 * where.rect[3], corner
     screenshot(page, "explore-phone")
     touch_drag(page, where.page_point(3.0, 5.0), where.page_point(3.4, 4.6))
-    wait_for(lambda: state(live, session)["pose"][1] < 4.75, what="the robot dragged by touch")
-    x, y, _ = state(live, session)["pose"]
+    wait_for(lambda: state(module_live, session)["pose"][1] < 4.75,
+             what="the robot dragged by touch")
+    x, y, _ = state(module_live, session)["pose"]
     touch_drag(page, where.page_point(x + 0.55, y), where.page_point(x, y + 1.0), moves=8)
-    wait_for(lambda: state(live, session)["pose"][2] > 1.0, what="turned by the knob")
+    wait_for(lambda: state(module_live, session)["pose"][2] > 1.0, what="turned by the knob")
     page.touchscreen.tap(*where.page_point(10.0, 5.0))
-    wait_for(lambda: state(live, session)["pose"][0] > 9.5, what="the robot placed by a tap")
+    wait_for(lambda: state(module_live, session)["pose"][0] > 9.5, what="the robot placed by a tap")
     page.wait_for_timeout(800)
     screenshot(page, "explore-phone-tapped")
     page.close()

@@ -5,18 +5,14 @@ regions). One server and one browser for the module."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import httpx
 import pytest
 from browser_support import (
-    chromium,
-    live_server,
     newest_session,
     open_viewer,
-    playwright_session,
     screenshot,
     sessions,
+    state_of,
     wait_for,
 )
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
@@ -29,32 +25,11 @@ from app.web.teaching import TeachingPanel
 
 pytestmark = pytest.mark.browser
 
-
-@pytest.fixture(scope="module")
-def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
-    with live_server(tmp_path_factory.mktemp("data")) as app:
-        yield app
+state = state_of  # what /api/sessions says of a session
 
 
-@pytest.fixture(scope="module")
-def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[BrowserContext]:
-    with playwright_session() as playwright, chromium(
-            playwright, tmp_path_factory.mktemp("profile")) as context:
-        yield context
-
-
-@pytest.fixture(scope="module")
-def tab(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator, Session]:
-    page, viewer = open_viewer(browser, live)
-    return page, viewer, newest_session(live)
-
-
-def state(live: LiveApp, session: Session) -> dict:
-    return next(s for s in sessions(live) if s["id"] == session.id)
-
-
-def teaching(live: LiveApp, session: Session) -> TeachingPanel:
-    panel = live.context.hub.panel(session.id)
+def teaching(module_live: LiveApp, session: Session) -> TeachingPanel:
+    panel = module_live.context.hub.panel(session.id)
     assert panel is not None
     return panel.teaching
 
@@ -66,10 +41,10 @@ def pick(page: Page, menu: str, label: str) -> None:
 
 
 def test_the_landing_page_offers_every_demo_and_lesson(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, _, _session = tab
-    listed = httpx.get(f"{live.url}api/teaching", timeout=10).json()
+    page, _, _session = module_tab
+    listed = httpx.get(f"{module_live.url}api/teaching", timeout=10).json()
     assert [d["slug"] for d in listed["demos"]] == [d.slug for d in DEMOS]
     assert len(listed["lessons"]) >= 5 and listed["problems"] == []
     page.locator("#demos summary").click()
@@ -85,23 +60,23 @@ def test_the_landing_page_offers_every_demo_and_lesson(
 
 @pytest.mark.parametrize("demo", DEMOS, ids=[d.slug for d in DEMOS])
 def test_each_demo_starts_from_the_landing_page(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session], demo: Demo
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session], demo: Demo
 ) -> None:
-    page, viewer, session = tab
+    page, viewer, session = module_tab
     setup = demo.setup
     pick(page, "demos", demo.label)
     expected_policy = "new learner" if setup.policy == "new" else str(setup.policy)
-    now = wait_for(lambda: (s := state(live, session))["world"] == setup.world and
+    now = wait_for(lambda: (s := state(module_live, session))["world"] == setup.world and
                    expected_policy in s["policy"] and s["playing"] and s, timeout=30,
                    what=f"demo {demo.slug} running")
     assert now["learning"] is setup.learning
     assert now["steps_per_second"] == setup.speed_steps()
     assert now["sim"]["rho"] == (setup.noise.rho if setup.noise else None)
     expect(viewer.get_by_text(demo.text[:40]).first).to_be_visible()
-    view = live.context.hub.view(session.id)
+    view = module_live.context.hub.view(session.id)
     assert view is not None and setup.views is not None
     assert view.options.regions is setup.views.regions
-    companion = teaching(live, session).companion
+    companion = teaching(module_live, session).companion
     if setup.companion not in (None, "none"):
         wait_for(lambda: companion.tally.episodes + len(companion._trail) > 1, timeout=30,
                  what="the orange robot driving")
@@ -110,7 +85,7 @@ def test_each_demo_starts_from_the_landing_page(
     else:
         assert companion.name is None
     if demo.slug == "scratch":  # the live learner's curve fills
-        curve = teaching(live, session).curve
+        curve = teaching(module_live, session).curve
         wait_for(lambda: len(curve.points) >= 1, timeout=120, what="a block of 100 episodes")
         expect(viewer.get_by_text("share per 100 episodes (learn mode)")).to_be_visible()
     if setup.views.q_map:
@@ -119,7 +94,7 @@ def test_each_demo_starts_from_the_landing_page(
     screenshot(page, f"demo-{demo.slug}")
 
 
-def check_step(live: LiveApp, viewer: FrameLocator, session: Session, lesson: Lesson,
+def check_step(module_live: LiveApp, viewer: FrameLocator, session: Session, lesson: Lesson,
                k: int) -> None:
     step = lesson.steps[k]
     expect(viewer.get_by_text(f"step {k + 1} of {len(lesson.steps)}")).to_be_visible(
@@ -127,12 +102,12 @@ def check_step(live: LiveApp, viewer: FrameLocator, session: Session, lesson: Le
     expect(viewer.get_by_text(step.title + ".").first).to_be_visible()
     expect(viewer.get_by_text(step.ask).first).to_be_visible()
     if step.scene.world is not None:
-        wait_for(lambda: state(live, session)["world"] == step.scene.world,
+        wait_for(lambda: state(module_live, session)["world"] == step.scene.world,
                  what=f"world {step.scene.world}")
     if step.expect.empty:
         return
-    view = live.context.hub.view(session.id)
-    panel = live.context.hub.panel(session.id)
+    view = module_live.context.hub.view(session.id)
+    panel = module_live.context.hub.panel(session.id)
     assert view is not None and panel is not None
     expect_ = step.expect
     wait_for(lambda: set(expect_.lit) <= view.regions.lit and not set(expect_.dark) &
@@ -146,21 +121,21 @@ def check_step(live: LiveApp, viewer: FrameLocator, session: Session, lesson: Le
                  what=f"outlined {expect_.outlined}")
 
 
-def lessons(live: LiveApp) -> list[tuple[str, str]]:
-    listed = httpx.get(f"{live.url}api/teaching", timeout=10).json()["lessons"]
+def lessons(module_live: LiveApp) -> list[tuple[str, str]]:
+    listed = httpx.get(f"{module_live.url}api/teaching", timeout=10).json()["lessons"]
     return [(lesson["name"], lesson["label"]) for lesson in listed]
 
 
 def test_every_step_of_every_lesson_shows_what_it_promises(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
-    panel = teaching(live, session)
-    for name, label in lessons(live):
+    page, viewer, session = module_tab
+    panel = teaching(module_live, session)
+    for name, label in lessons(module_live):
         lesson = panel.lessons[name]
         pick(page, "lessons", label)
         for k in range(len(lesson.steps)):
-            check_step(live, viewer, session, lesson, k)
+            check_step(module_live, viewer, session, lesson, k)
             page.wait_for_timeout(700)
             screenshot(page, f"lesson-{name}-step-{k + 1}")
             button = "Finish lesson" if k == len(lesson.steps) - 1 else "Next step"
@@ -170,27 +145,27 @@ def test_every_step_of_every_lesson_shows_what_it_promises(
 
 
 def test_previous_step_goes_back_and_sets_that_step_up_again(
-    live: LiveApp, tab: tuple[Page, FrameLocator, Session]
+    module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:
-    page, viewer, session = tab
-    name, label = lessons(live)[0]
-    lesson = teaching(live, session).lessons[name]
+    page, viewer, session = module_tab
+    name, label = lessons(module_live)[0]
+    lesson = teaching(module_live, session).lessons[name]
     pick(page, "lessons", label)
-    check_step(live, viewer, session, lesson, 0)
+    check_step(module_live, viewer, session, lesson, 0)
     viewer.get_by_role("button", name="Next step").click()
-    check_step(live, viewer, session, lesson, 1)
+    check_step(module_live, viewer, session, lesson, 1)
     viewer.get_by_role("button", name="Previous step").click()
-    check_step(live, viewer, session, lesson, 0)
-    assert teaching(live, session).running == (name, 0)
+    check_step(module_live, viewer, session, lesson, 0)
+    assert teaching(module_live, session).running == (name, 0)
 
 
 def test_a_demo_by_url_starts_once_the_viewer_is_there(
-    live: LiveApp, browser: BrowserContext
+    module_live: LiveApp, module_browser: BrowserContext
 ) -> None:
-    known = {s["id"] for s in sessions(live)}
-    page, _ = open_viewer(browser, live, "?demo=eq5")
-    session = newest_session(live, known)
-    wait_for(lambda: (s := state(live, session))["world"] == "floor" and s["playing"],
+    known = {s["id"] for s in sessions(module_live)}
+    page, _ = open_viewer(module_browser, module_live, "?demo=eq5")
+    session = newest_session(module_live, known)
+    wait_for(lambda: (s := state(module_live, session))["world"] == "floor" and s["playing"],
              timeout=30, what="the eq5 demo from the URL")
-    assert "office-eq5-split" in state(live, session)["policy"]
+    assert "office-eq5-split" in state(module_live, session)["policy"]
     page.close()
