@@ -13,7 +13,8 @@ from collections.abc import Sequence
 
 from app.errors import UserError
 
-COMMAND_MODULES = ("world", "demo", "bench", "train", "evaluate", "transfer", "serve", "reproduce")
+COMMAND_MODULES = ("world", "demo", "lesson", "bench", "train", "evaluate", "transfer", "serve",
+                   "reproduce")
 
 
 class _Parser(argparse.ArgumentParser):

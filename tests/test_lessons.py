@@ -149,3 +149,31 @@ def test_a_setup_with_an_unknown_policy_sends_nothing(stage: Stage) -> None:
         stage.apply(Setup(world="floor", policy="best"), "test")
     after = stage.controller.session.state
     assert (after.world, after.policy) == (before.world, before.policy)
+
+
+def test_lesson_check_names_each_problem(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('title = "x"\nsummary = "y"\n[[steps]]\ntitle = "a"\npaper = "Eq. 1"\n'
+                   'text = "t"\nask = "q"\n[steps.scene]\npose = [1, 2]\n')
+    assert main(["lesson", "check", str(LESSONS_DIR / "1-regions.toml"), str(bad),
+                 "--data-dir", str(tmp_path)]) == 2
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].endswith("1-regions.toml: ok, 'Regions and the bits of psi_r', 5 steps")
+    assert out[1:] == [f"{bad}: steps[0].scene.pose[2]: Field required"]
+
+
+def test_lesson_list_shows_the_panel_s_lessons(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import main
+
+    (tmp_path / "lessons").mkdir()
+    (tmp_path / "lessons" / "mine.toml").write_text(
+        'title = "Mine"\norder = 9\nsummary = "s"\n[[steps]]\ntitle = "a"\npaper = "Eq. 1"\n'
+        'text = "t"\nask = "q"\n')
+    assert main(["lesson", "list", "--data-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "1-regions: 1 · Regions and the bits of psi_r (5 steps)"
+    assert "mine: 6 · Mine (1 steps)" in out

@@ -119,7 +119,10 @@ def parse_lesson(data: bytes, source: str) -> Lesson:
         return Lesson.model_validate(tree)
     except ValidationError as error:
         problems = []
-        for item in error.errors():
+        items = error.errors()
+        if any(len(i["loc"]) > 1 for i in items):  # broken steps also fail "at least 1 step"
+            items = [i for i in items if i["type"] != "too_short" or len(i["loc"]) > 1]
+        for item in items:
             found = item.get("input")
             shown = "" if isinstance(found, dict | list) else f", found {found!r}"[:80]
             message = str(item["msg"]).removeprefix("Value error, ")
