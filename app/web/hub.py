@@ -199,7 +199,6 @@ class SessionHub:
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
-        self._fit_canvas(client)
         if self._settings.shared:
             self._connect_shared(client)
         else:
@@ -237,7 +236,7 @@ class SessionHub:
                 "later.", order=-1)
             return
         session = self._new_session(f"tab-{client.client_id}")
-        canvas = self._canvases.get(client.client_id) or self._fit_canvas(client)
+        canvas = self._fit_canvas(client)
         view, controller = self._attach(
             session, client.scene, client.gui, client.atomic, client.flush,
             lambda w: canvas.set_world(w.arrays.bounds))
@@ -264,6 +263,7 @@ class SessionHub:
             canvas.set_world(world.arrays.bounds)
 
     def _connect_shared(self, client: viser.ClientHandle) -> None:
+        self._fit_canvas(client)
         with self._lock:
             self._clients.append(client.client_id)
             become_presenter = self._presenter is None
