@@ -25,14 +25,17 @@ from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
 from app.web.controls import ControlPanel
+from app.web.explore import ExplorePanel
 from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
 from app.web.learner import NEAR_DEPTH
 from app.web.memory import release_memory
-from app.web.scene import configure_viewer_camera, fit_camera
+from app.web.scene import configure_viewer_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
+from app.web.teaching import TeachingPanel
 from app.web.view import SessionView
+from app.web.viewport import CanvasFit
 from app.web.worlds import WorldView
 
 log = logging.getLogger(__name__)
@@ -50,10 +53,14 @@ class _Controls:
 
     controls: ControlPanel
     actions: ActionPanel
+    explore: ExplorePanel
+    teaching: TeachingPanel
 
     def remove(self) -> None:
+        self.teaching.remove()
         self.controls.remove()
         self.actions.remove()
+        self.explore.remove()
 
 
 class SessionHub:
@@ -88,6 +95,7 @@ class SessionHub:
         self._setup = ThreadPoolExecutor(1, thread_name_prefix="tab-setup")  # in order
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
+        self._canvases: dict[int, CanvasFit] = {}  # per client: its camera fitted to its canvas
         self._presenter: int | None = None
         self._clients: list[int] = []  # connection order, shared mode
         self._tabs: set[int] = set()  # clients with a session of their own, per-tab mode
@@ -102,6 +110,18 @@ class SessionHub:
     def get(self, session_id: str) -> Session | None:
         with self._lock:
             return self._sessions.get(session_id)
+
+    def panel(self, session_id: str) -> _Controls | None:
+        """The steering panel of a session (its tab's, or the presenter's): controls,
+        explore, demos and lessons (tests drive them)."""
+        with self._lock:
+            if session_id == SHARED_SESSION_ID:
+                client = self._presenter
+            else:
+                number = session_id.removeprefix(self._tab_prefix)
+                client = int(number) if session_id.startswith(self._tab_prefix) and (
+                    number.isdigit()) else None
+            return None if client is None else self._panels.get(client)
 
     def controller(self, session_id: str) -> SessionController | None:
         """Training, policies and transfer of a session (for the REST API and tests)."""
@@ -161,13 +181,29 @@ class SessionHub:
         return view, controller
 
     def _controls(self, gui: viser.GuiApi, session: Session, view: SessionView,
-                  controller: SessionController) -> _Controls:
+                  controller: SessionController, scene: viser.SceneApi,
+                  steers: Callable[[int], bool]) -> _Controls:
+        """The steering panel; ``steers(client_id)``: whose scene gestures count."""
         controls = ControlPanel(gui, session.send, session.state, with_status=False,
                                 worlds=controller)
         actions = ActionPanel(gui, session.send, controller, view.options, view.info,
                               session.state.world)
+        explore = ExplorePanel(gui, scene, session.send, view, session.state, steers=steers)
+        teaching = TeachingPanel(gui, scene, view, controller, controls, actions, explore)
         view.followers[:] = [controls.show]
-        return _Controls(controls, actions)
+        return _Controls(controls, actions, explore, teaching)
+
+    def canvas(self, client_id: int) -> CanvasFit | None:
+        """How a client's camera is fitted to its canvas (tests look at it)."""
+        with self._lock:
+            return self._canvases.get(client_id)
+
+    def _fit_canvas(self, client: viser.ClientHandle) -> CanvasFit:
+        """Keep ``client``'s camera fitted to the world and its canvas (app.web.viewport)."""
+        canvas = CanvasFit(client, self._world.arrays.bounds)
+        with self._lock:
+            self._canvases[client.client_id] = canvas
+        return canvas
 
     # --- viser callbacks ---------------------------------------------------------------
     def on_connect(self, client: viser.ClientHandle) -> None:
@@ -181,6 +217,8 @@ class SessionHub:
             self._in_setup_thread(self._connect_tab, client)
 
     def on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            self._canvases.pop(client.client_id, None)
         if self._settings.shared:
             self._disconnect_shared(client)
         else:  # after its setup, in the same thread
@@ -226,10 +264,12 @@ class SessionHub:
                 "later.", order=-1)
             return
         session = self._new_session(f"{self._tab_prefix}{client.client_id}")
+        canvas = self._fit_canvas(client)
         view, controller = self._attach(
             session, client.scene, client.gui, client.atomic, client.flush,
-            lambda w: fit_camera(client.camera, w.arrays.bounds))
-        panel = self._controls(client.gui, session, view, controller)
+            lambda w: canvas.set_world(w.arrays.bounds))
+        panel = self._controls(client.gui, session, view, controller, client.scene,
+                               lambda client_id: client_id == client.client_id)
         with self._lock:
             self._panels[client.client_id] = panel
         session.start()
@@ -245,10 +285,13 @@ class SessionHub:
 
     def _fit_all_cameras(self, world: WorldView) -> None:
         configure_viewer_camera(self._server, world.arrays.bounds)
-        for client in self._server.get_clients().values():
-            fit_camera(client.camera, world.arrays.bounds)
+        with self._lock:
+            canvases = list(self._canvases.values())
+        for canvas in canvases:
+            canvas.set_world(world.arrays.bounds)
 
     def _connect_shared(self, client: viser.ClientHandle) -> None:
+        self._fit_canvas(client)
         with self._lock:
             self._clients.append(client.client_id)
             become_presenter = self._presenter is None
@@ -286,7 +329,8 @@ class SessionHub:
             old_client = self._server.get_clients().get(previous)
             if old_client is not None:
                 self._add_viewer_widgets(old_client)
-        panel = self._controls(client.gui, session, view, controller)
+        panel = self._controls(client.gui, session, view, controller, self._server.scene,
+                               lambda client_id: client_id == self._presenter)
         with self._lock:
             self._panels[client.client_id] = panel
         log.info("client %s is the presenter", client.client_id)

@@ -225,6 +225,7 @@ class SessionView:
         self.info = InfoPanel(gui, world, config)
         self.costs = self.info.costs  # what each view costs per frame (app.web.framecost)
         self.followers: list[Callable[[SessionState], None]] = []  # e.g. a control panel
+        self.frame_followers: list[Callable[[Frame], None]] = []  # e.g. the explore highlight
         self._atomic = atomic
         self._flush = flush
         self._on_world = on_world
@@ -255,6 +256,9 @@ class SessionView:
             for follow in list(self.followers):
                 follow(frame.state)
             costs.lap("controls")
+            for follow_frame in list(self.frame_followers):
+                follow_frame(frame)
+            costs.lap("explore")
         # A frame is complete: send it now rather than at the end of viser's ~1/60 s message
         # window. (Flushing only after commands was tried: a flat-out session then kept
         # viser's event loop from sending in time, and frames merged, 17-20 a second instead
