@@ -8,6 +8,7 @@ something must import the registering module)::
     import rlpr.env  # noqa: F401  (registers RLPRLab/Office-v0)
 
     env = gymnasium.make("RLPRLab/Office-v0", observation="rlpr", rho=10)
+    env = gymnasium.make("RLPRLab/Office-v0", observation="rlpr", reading="first-guess")
 
 or, without the import, ``gymnasium.make("rlpr.env:RLPRLab/Office-v0", ...)`` (Gymnasium
 imports the module named before the colon). ``sim/`` cannot register it: the RLPR observation
@@ -23,17 +24,17 @@ import numpy as np
 from gymnasium import spaces
 
 from rlpr.kernels import rlpr_code
+from rlpr.readings import DEFAULT_READING, get_reading
 from rlpr.regions import VARIANTS, Variant, num_bits
 from sim.config import SimConfig
 from sim.env import RLPRNavEnv
 from sim.world import World
 
 ENV_ID = "RLPRLab/Office-v0"
-"""The registered id: ``office`` (or ``world=``) with the default :class:`SimConfig`."""
+"""The registered id: ``office`` (or ``world=``) under the default reading
+(:data:`rlpr.readings.DEFAULT_READING`, or ``reading=``)."""
 ObservationKind = Literal["lines", "rlpr"]
 OBSERVATIONS: tuple[ObservationKind, ...] = ("lines", "rlpr")
-NEAR_DEPTH = 0.5
-"""[choice] Depth of the near regions R9..R13, m (``rlpr.training.TrainConfig``'s default)."""
 
 
 class _Unset:
@@ -62,8 +63,17 @@ class RLPRLabEnv(RLPRNavEnv):
     ## Arguments
     Those of :class:`RLPRNavEnv` (``world``: a shipped name or a world file; ``config``: a
     full :class:`SimConfig`; ``render_mode``; ``render_width``), plus ``observation``,
-    ``variant`` (``"eq1"`` or ``"split"``) and shortcuts that override ``config``'s fields:
-    ``rho`` (None = perfect lines), ``sigma``, ``prolongation`` (m), ``escape_actions``.
+    ``variant`` (``"eq1"`` or ``"split"``), ``reading`` and shortcuts that override the
+    simulator's fields: ``rho`` (None = perfect lines), ``sigma``, ``prolongation`` (m),
+    ``escape_actions``.
+
+    ``reading``: a name of :data:`rlpr.readings.READINGS` (default
+    :data:`~rlpr.readings.DEFAULT_READING`); the simulator is
+    ``get_reading(reading).sim(rho=..., sigma=..., prolongation=..., escape_actions=...)``
+    and psi_r's near regions R9..R13 are the reading's ``near_depth`` deep. An unknown name
+    is a ValueError naming the known ones. ``config`` replaces the reading's simulator as a
+    whole (the shortcuts still override its fields; the near regions are the default
+    reading's then): give ``config`` or ``reading``, not both (ValueError).
     """
 
     def __init__(
@@ -75,6 +85,7 @@ class RLPRLabEnv(RLPRNavEnv):
         *,
         observation: ObservationKind = "lines",
         variant: Variant = "eq1",
+        reading: str | None = None,
         rho: int | _Unset | None = UNSET,
         sigma: float | _Unset = UNSET,
         prolongation: float | _Unset = UNSET,
@@ -84,13 +95,27 @@ class RLPRLabEnv(RLPRNavEnv):
             raise ValueError(f"observation: expected 'lines' or 'rlpr', got {observation!r}")
         if variant not in VARIANTS:
             raise ValueError(f"variant: expected 'eq1' or 'split', got {variant!r}")
+        if config is not None and reading is not None:
+            raise ValueError("give config= (a whole SimConfig) or reading= (a named reading), "
+                             "not both")
         overrides = {name: value for name, value in (
             ("rho", rho), ("sigma", sigma), ("prolongation", prolongation),
             ("escape_actions", escape_actions)) if not isinstance(value, _Unset)}
-        base = config or SimConfig()
+        name = DEFAULT_READING if reading is None else reading
+        if not isinstance(name, str):
+            raise ValueError(f"reading: expected the name of a reading, got {name!r}")
+        chosen = get_reading(name)  # ValueError naming the known readings
+        own = config is not None
         # validated like any config: a bad value raises pydantic's ValueError naming the field
-        config = SimConfig.model_validate({**base.model_dump(), **overrides})
+        if config is None:
+            config = chosen.sim(**overrides)
+        else:
+            config = SimConfig.model_validate({**config.model_dump(), **overrides})
         super().__init__(world, config, render_mode, render_width)
+        self.reading: str | None = None if own else name
+        """The reading the simulator follows (None: a ``config`` of its own)."""
+        self.near_depth: float = chosen.near_depth
+        """Depth of psi_r's near regions R9..R13, m (the reading's)."""
         self.observation_kind: ObservationKind = observation
         self.variant: Variant = variant
         self._split = variant == "split"
@@ -107,7 +132,7 @@ class RLPRLabEnv(RLPRNavEnv):
         """psi_r of the current observation, bit k = ``1 << k``."""
         sim = self._sim
         return int(rlpr_code(sim.buffers.lines, sim.num_lines, self._split,
-                             self.config.robot_radius, NEAR_DEPTH))
+                             self.config.robot_radius, self.near_depth))
 
     def _observation(self) -> dict[str, Any]:
         raw = super()._observation()
