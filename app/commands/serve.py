@@ -16,6 +16,7 @@ from urllib.parse import quote
 
 import uvicorn
 
+from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError
 
 
@@ -42,6 +43,9 @@ def register(subparsers: Any) -> None:
         help="spread the tabs' sessions over N processes behind the one port, each tab on "
         "one process for its lifetime (default: 1, one process; for a class, the number of "
         "cores)")
+    add_reading_argument(parser, "the reading new sessions simulate and learn under "
+                         "(default: the default reading; the panel's Reading dropdown switches "
+                         "a session to another)")
     add("--no-browser", action="store_true", help="do not open a browser")
     parser.set_defaults(run=run)
 
@@ -89,9 +93,13 @@ def run(args: argparse.Namespace) -> int:
         token = secrets.token_urlsafe(16)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
+    from rlpr.readings import DEFAULT_READING
+
+    reading_arg(args.reading)  # an unknown name is a one-line error
     settings = WebSettings(
         world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
         shared=args.shared, api_token=token, workers=args.workers,
+        reading=args.reading or DEFAULT_READING,
     )
     try:
         app = create_app(settings)
@@ -101,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
     url = url_for(args.host, sock.getsockname()[1])
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
+    print(f"new sessions start under reading {settings.reading}", flush=True)
     if token is not None:
         print(f"API writes need the header 'Authorization: Bearer {token}'", flush=True)
         print(f"the viewer needs the token too: open {url}?token={quote(token, safe='')}",

@@ -50,16 +50,27 @@ class SetSpeed:
 
 @dataclass(frozen=True)
 class SetConfig:
-    """Use a new simulator config from the next step on (rho, sigma, ...)."""
+    """Use a new simulator config from the next step on (rho, sigma, ...). The fields the
+    session's reading sets stay the reading's (app.web.readings)."""
 
     config: SimConfig
 
 
 @dataclass(frozen=True)
 class SetLearnConfig:
-    """New learning parameters (epsilon, alpha, gamma, lambda, GRLPR) from the next step on."""
+    """New learning parameters (epsilon, alpha, gamma, lambda, GRLPR) from the next step on;
+    GRLPR's step stays the session's reading's."""
 
     config: LearnConfig
+
+
+@dataclass(frozen=True)
+class SetReading:
+    """Simulate and learn under the named reading (rlpr.readings.READINGS): a new, empty
+    learner (a Q table learned under one reading's near regions and step sizes does not fit
+    another's); world, noise, RLPR variant, GRLPR and learn/test mode are kept."""
+
+    reading: str
 
 
 @dataclass(frozen=True)
@@ -88,7 +99,9 @@ class AdoptPolicy:
     """Drive with ``table`` from now on (trained in the background, loaded, transferred).
 
     The session takes ownership: nobody else may touch ``table`` afterwards. ``learning``
-    None keeps the current mode.
+    None keeps the current mode. ``reading``: the reading the table was learned under; the
+    session switches to it first when it follows another one (None: the table fits the
+    session's reading, or nobody knows which it was).
     """
 
     table: QTable
@@ -96,6 +109,7 @@ class AdoptPolicy:
     grlpr: bool
     label: str
     learning: bool | None = None
+    reading: str | None = None
 
 
 @dataclass(frozen=True)
@@ -148,6 +162,7 @@ class Call:
 
 
 Command = (
-    Play | Pause | Step | Reset | SetSpeed | SetConfig | SetLearnConfig | SetLearning
-    | SetVariant | SetWorld | AdoptPolicy | SetView | Place | Turn | Drive | FreezeNoise | Call
+    Play | Pause | Step | Reset | SetSpeed | SetConfig | SetLearnConfig | SetReading
+    | SetLearning | SetVariant | SetWorld | AdoptPolicy | SetView | Place | Turn | Drive
+    | FreezeNoise | Call
 )

@@ -28,7 +28,6 @@ from app.web.controls import ControlPanel
 from app.web.explore import ExplorePanel
 from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
-from app.web.learner import NEAR_DEPTH
 from app.web.memory import release_memory
 from app.web.scene import configure_viewer_camera
 from app.web.session import Session
@@ -164,14 +163,20 @@ class SessionHub:
             self.jobs.close()
 
     def _new_session(self, session_id: str) -> Session:
-        return Session(session_id, self._world, seed=next(self._seeds), clock=self.clock)
+        """A session under the server's reading (``serve --reading``); a change of its
+        reading cancels its background training (the trained table would not fit)."""
+        jobs = self.jobs
+        return Session(session_id, self._world, seed=next(self._seeds), clock=self.clock,
+                       reading=self._settings.reading,
+                       on_reading_change=lambda _: jobs.cancel_owner(session_id))
 
     def _attach(self, session: Session, scene: viser.SceneApi, gui: viser.GuiApi,
                 atomic: Callable[[], object], flush: Callable[[], None],
                 on_world: Callable[[WorldView], None],
                 ) -> tuple[SessionView, SessionController]:
         view = SessionView(scene, gui, self._world, session.config, atomic,  # type: ignore[arg-type]
-                           flush, variant=session.state.variant, near_depth=NEAR_DEPTH,
+                           flush, variant=session.state.variant,
+                           near_depth=session.state.near_depth,
                            on_world=on_world)
         controller = SessionController(session, self.jobs, self.storage, view.info)
         session.set_publisher(view.publish)

@@ -16,11 +16,10 @@ from rlpr.kernels import rlpr_code
 from rlpr.live import StepInfo
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import EMPTY, QTable, find
-from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant
+from rlpr.readings import DEFAULT_READING, get_reading
+from rlpr.regions import Variant
 from sim.config import RUNNING, SimConfig
 from sim.simulator import Observation
-
-NEAR_DEPTH = DEFAULT_NEAR_DEPTH  # [choice] the default reading's, as in TrainConfig
 
 
 def copy_table(table: QTable) -> QTable:
@@ -47,6 +46,7 @@ class LearnerSnapshot:
     near_depth: float
     episodes: int  # episodes the live learner has run
     label: str  # where the table came from
+    reading: str = DEFAULT_READING  # the named reading sim, learn and near_depth follow
 
     @property
     def kind(self) -> str:
@@ -69,6 +69,7 @@ class Learner:
 
     world: WorldView
     agent: ExploringAgent
+    reading: str = DEFAULT_READING  # the named reading agent's sim, learn, regions follow
     label: str = "new learner"
     last: StepInfo | None = None
     trail: list[tuple[float, float]] = field(default_factory=list)
@@ -79,10 +80,14 @@ class Learner:
 
     @classmethod
     def create(cls, world: WorldView, sim: SimConfig, learn: LearnConfig, *, variant: Variant,
-               seed: int, table: QTable | None = None, label: str = "new learner") -> Learner:
-        agent = ExploringAgent(world.world, sim, learn, variant=variant, near_depth=NEAR_DEPTH,
-                               seed=seed, table=table)
-        return cls(world=world, agent=agent, label=label)
+               seed: int, table: QTable | None = None, label: str = "new learner",
+               reading: str = DEFAULT_READING) -> Learner:
+        """A learner whose psi_r regions are ``reading``'s (``sim`` and ``learn`` are taken
+        as given: app.web.readings puts them under the reading)."""
+        agent = ExploringAgent(world.world, sim, learn, variant=variant,
+                               near_depth=get_reading(reading).near_depth, seed=seed,
+                               table=table)
+        return cls(world=world, agent=agent, reading=reading, label=label)
 
     # --- episodes ----------------------------------------------------------------------
     def start_episode(self, pose: tuple[float, float, float] | None = None) -> None:
@@ -132,6 +137,11 @@ class Learner:
     def variant(self) -> Variant:
         return self.agent.variant
 
+    @property
+    def near_depth(self) -> float:
+        """Depth of the near regions R9..R13 psi_r is computed with, m."""
+        return float(self.agent.repr.near_depth)
+
     def observation(self) -> Observation:
         return self.agent.sim.observe()
 
@@ -170,6 +180,6 @@ class Learner:
         a = self.agent
         return LearnerSnapshot(
             world=self.world, table=copy_table(a.table), variant=self.variant,
-            sim=a.sim.config, learn=a.learn, near_depth=NEAR_DEPTH, episodes=a.episode,
-            label=self.label,
+            sim=a.sim.config, learn=a.learn, near_depth=self.near_depth, episodes=a.episode,
+            label=self.label, reading=self.reading,
         )

@@ -105,9 +105,7 @@ class RegionsView:
     def __init__(self, scene: viser.SceneApi, variant: Variant, box_half_size: float,
                  near_depth: float) -> None:
         self._scene = scene
-        self._config = RegionConfig(box_half_size=box_half_size, near_depth=near_depth,
-                                    outer_extent=max(DISPLAY_EXTENT, box_half_size +
-                                                     near_depth + 0.2))
+        self._config = self._region_config(box_half_size, near_depth)
         self._nodes: list[viser.SceneNodeHandle] = []
         self._meshes: dict[str, viser.MeshHandle] = {}
         self._lit: set[str] | None = None
@@ -146,6 +144,19 @@ class RegionsView:
             "/robot/rlpr/edges_on", segments_3d(self._edges[:1], _EDGE_Z + 0.002),
             line_colour(EDGE_ON), thickness=0.05, visible=False)
         self._nodes.append(self._edge_lit)
+
+    @staticmethod
+    def _region_config(box_half_size: float, near_depth: float) -> RegionConfig:
+        return RegionConfig(box_half_size=box_half_size, near_depth=near_depth,
+                            outer_extent=max(DISPLAY_EXTENT, box_half_size + near_depth + 0.2))
+
+    def set_near_depth(self, near_depth: float) -> None:
+        """Draw the near regions R9..R13 ``near_depth`` deep (another reading's)."""
+        if near_depth == self._config.near_depth:
+            return
+        self._config = self._region_config(self._config.box_half_size, near_depth)
+        self._build(self.variant)
+        self._shown = None
 
     def set_visible(self, visible: bool, labels: bool) -> None:
         if (visible, labels) == (self.visible, self.labels):

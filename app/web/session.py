@@ -9,6 +9,7 @@ most ``frame_rate`` times per second of wall clock, whatever the simulation spee
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import queue
 import threading
@@ -34,6 +35,7 @@ from app.web.commands import (
     SetConfig,
     SetLearnConfig,
     SetLearning,
+    SetReading,
     SetSpeed,
     SetVariant,
     SetView,
@@ -44,17 +46,19 @@ from app.web.commands import (
 from app.web.frameclock import FrameClock
 from app.web.learner import Learner, policy_kind
 from app.web.qmap import QMap, compute_q_map
+from app.web.readings import learn_under, sim_under
 from app.web.worlds import WorldView
 from rlpr.live import StepInfo
 from rlpr.qlambda import LearnConfig
+from rlpr.readings import DEFAULT_READING, get_reading
 from rlpr.regions import Variant
 from sim.config import RUNNING, STATUS_NAMES, SimConfig
 from sim.simulator import Observation
 
 __all__ = [
     "AdoptPolicy", "Command", "Frame", "Pause", "Play", "Reset", "Session", "SessionState",
-    "SetConfig", "SetLearnConfig", "SetLearning", "SetSpeed", "SetVariant", "SetView",
-    "SetWorld", "Step",
+    "SetConfig", "SetLearnConfig", "SetLearning", "SetReading", "SetSpeed", "SetVariant",
+    "SetView", "SetWorld", "Step",
 ]
 
 log = logging.getLogger(__name__)
@@ -96,6 +100,9 @@ class SessionState(BaseModel):
     goals: int  # episodes of this learner that reached the goal (live, not background)
     collisions: int
     detected_lines: int  # pieces the line detection reports now
+    reading: str  # the named reading (rlpr.readings) sim, learn and near_depth follow
+    reading_note: str  # why the reading last changed ("" while it never did)
+    near_depth: float  # depth of psi_r's near regions R9..R13, m (the reading's)
     sim: SimConfig
     learn: LearnConfig
 
@@ -142,14 +149,25 @@ class Session:
         frame_rate: float = 30.0,
         publish: Publisher | None = None,
         clock: FrameClock | None = None,
+        reading: str = DEFAULT_READING,
+        on_reading_change: Callable[[str], object] | None = None,
     ) -> None:
         """``clock``: the frame clock this session paints through, shared by every session
         of the process (fair turns, one rate for all); by default one of its own at
-        ``frame_rate``."""
+        ``frame_rate``. ``reading``: the named reading the session simulates and learns
+        under (ValueError naming the known ones for another name); ``config`` and ``learn``
+        give the rest (noise, learner parameters; default: the reading's).
+        ``on_reading_change(name)`` runs in the session thread after the reading changed
+        (the hub cancels the session's background training there: its table would not fit)."""
         self.id = session_id
         self._seed = seed
-        self._learner = Learner.create(world, config or SimConfig(), learn or LearnConfig(),
-                                       variant=variant, seed=seed)
+        chosen = get_reading(reading)
+        self._learner = Learner.create(
+            world, sim_under(chosen, config or chosen.sim()),
+            learn_under(chosen, learn or chosen.learn()), variant=variant, seed=seed,
+            reading=reading)
+        self._on_reading_change = on_reading_change
+        self._reading_note = ""
         self._publish = publish
         self._clock = clock or FrameClock(frame_rate)
         self._commanded = True  # a command changed something since the last frame
@@ -303,11 +321,19 @@ class Session:
 
     def _execute_learner(self, command: Command) -> None:
         agent = self._learner.agent
+        reading = get_reading(self._learner.reading)
         match command:
             case SetConfig(config=config):
-                agent.set_sim_config(config)
+                agent.set_sim_config(sim_under(reading, config))
             case SetLearnConfig(config=learn):
-                agent.set_learn_config(learn)
+                agent.set_learn_config(learn_under(reading, learn))
+            case SetReading(reading=name):
+                if name != self._learner.reading:
+                    get_reading(name)  # ValueError naming the known ones
+                    self._replace_learner(self._learner.world, self._learner.variant, None,
+                                          f"new learner (reading {name})", reading=name,
+                                          keep_pose=True)
+                    self._changed_reading(name, "learning restarted")
             case SetLearning(learning=learning):
                 agent.learning = learning
             case SetVariant(variant=variant):
@@ -335,28 +361,44 @@ class Session:
             case FreezeNoise(on=on):
                 learner.agent.freeze_noise(on)
 
-    def _replace_learner(self, world: WorldView, variant: Variant, table: Any, label: str) -> None:
-        old = self._learner.agent
+    def _replace_learner(self, world: WorldView, variant: Variant, table: Any, label: str, *,
+                         reading: str | None = None, learn: LearnConfig | None = None,
+                         learning: bool | None = None, keep_pose: bool = False) -> None:
+        """A new learner (``table``, or an empty one) in ``world`` under ``reading`` (default:
+        the session's), with the session's noise and learn/test mode (or ``learning``); a new
+        episode, from where the robot is if ``keep_pose`` and it fits there."""
+        previous = self._learner
+        old = previous.agent
+        name = reading or previous.reading
+        chosen = get_reading(name)
         self._seed += 1000
-        self._learner = Learner.create(world, old.sim.config, old.learn, variant=variant,
-                                       seed=self._seed, table=table, label=label)
-        self._learner.agent.learning = old.learning
-        self._learner.agent.episode = old.episode
-        self._new_episode()
-        self._learner.agent.freeze_noise(old.noise_frozen)  # keeps "Freeze noise" true
-
-    def _adopt(self, command: AdoptPolicy) -> None:
-        old = self._learner.agent
-        learn = old.learn.model_copy(update={"grlpr": command.grlpr})
-        self._seed += 1000
-        self._learner = Learner.create(self._learner.world, old.sim.config, learn,
-                                       variant=command.variant, seed=self._seed,
-                                       table=command.table, label=command.label)
+        self._learner = Learner.create(world, sim_under(chosen, old.sim.config),
+                                       learn_under(chosen, learn or old.learn), variant=variant,
+                                       seed=self._seed, table=table, label=label, reading=name)
         agent = self._learner.agent
-        agent.learning = old.learning if command.learning is None else command.learning
+        agent.learning = old.learning if learning is None else learning
         agent.episode = old.episode
         self._new_episode()
-        agent.freeze_noise(old.noise_frozen)
+        if keep_pose:
+            with contextlib.suppress(ValueError):  # where it no longer fits: a random start
+                self._learner.place(previous.pose)
+        agent.freeze_noise(old.noise_frozen)  # keeps "Freeze noise" true
+
+    def _adopt(self, command: AdoptPolicy) -> None:
+        old = self._learner
+        switch = command.reading is not None and command.reading != old.reading
+        self._replace_learner(old.world, command.variant, command.table, command.label,
+                              reading=command.reading,
+                              learn=old.agent.learn.model_copy(update={"grlpr": command.grlpr}),
+                              learning=command.learning)
+        if switch:
+            self._changed_reading(self._learner.reading, f"{command.label} was trained under it")
+
+    def _changed_reading(self, name: str, why: str) -> None:
+        self._reading_note = f"reading changed to {name}: {why}"
+        log.info("session %s: %s", self.id, self._reading_note)
+        if self._on_reading_change is not None:
+            self._on_reading_change(name)
 
     def _restart_clock(self) -> None:
         self._play_origin, self._play_done = time.monotonic(), 0
@@ -422,6 +464,9 @@ class Session:
             goals=learner.goals,
             collisions=learner.collisions,
             detected_lines=int(agent.sim.num_lines),
+            reading=learner.reading,
+            reading_note=self._reading_note,
+            near_depth=learner.near_depth,
             sim=agent.sim.config,
             learn=agent.learn,
         )

@@ -6,7 +6,9 @@ import os
 import secrets
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from rlpr.readings import DEFAULT_READING, READINGS
 
 
 def _default_jobs() -> int:
@@ -20,6 +22,10 @@ class WebSettings(BaseModel):
 
     world: str = Field(
         "office", description="World name (worlds/<name>.json) or JSON path sessions start in."
+    )
+    reading: str = Field(
+        DEFAULT_READING, description="The named reading (rlpr.readings.READINGS) new sessions "
+        "simulate and learn under; the panel's Reading dropdown changes a session's."
     )
     host: str = Field("127.0.0.1", description="Interface of the public port.")
     port: int = Field(8000, ge=0, le=65535, description="Public port; 0 picks a free one.")
@@ -58,3 +64,10 @@ class WebSettings(BaseModel):
         "its own viser server) behind the one public port; 1 = everything in one process. "
         "Shared mode always runs in one process.",
     )
+
+    @field_validator("reading")
+    @classmethod
+    def _known_reading(cls, name: str) -> str:
+        if name not in READINGS:
+            raise ValueError(f"unknown reading {name!r}: expected one of {', '.join(READINGS)}")
+        return name

@@ -24,7 +24,7 @@ from app.web.panels import bits_html, learning_markdown, legend_html, q_bars_htm
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
-from rlpr.regions import DEFAULT_NEAR_DEPTH
+from rlpr.readings import DEFAULT_READING, get_reading
 from sim.config import SimConfig
 
 TEXT_RATE = 10.0
@@ -47,7 +47,8 @@ def status_markdown(state: SessionState) -> str:
         f"**{state.status}** · return {state.episode_return:+.2f}  \n"
         f"pose ({x:.2f}, {y:.2f}, {theta:+.2f} rad) · "
         f"{'playing' if state.playing else 'paused'} at {speed}{note}  \n"
-        f"noise: {noise} prolongation {sim.prolongation:.2f} m · sigma {sim.sigma:.2f}  \n"
+        f"reading {state.reading} · noise: {noise} prolongation {sim.prolongation:.2f} m · "
+        f"sigma {sim.sigma:.2f}  \n"
         f"policy: {state.policy} · goals {state.goals} · collisions {state.collisions} · "
         f"{state.detected_lines} detected pieces"
     )
@@ -214,7 +215,7 @@ class SessionView:
     def __init__(self, scene: viser.SceneApi, gui: viser.GuiApi, world: WorldView,
                  config: SimConfig, atomic: Callable[[], AbstractContextManager[None]],
                  flush: Callable[[], None] = lambda: None, *, variant: str = "eq1",
-                 near_depth: float = DEFAULT_NEAR_DEPTH,
+                 near_depth: float = get_reading(DEFAULT_READING).near_depth,
                  on_world: Callable[[WorldView], None] | None = None) -> None:
         self.options = ViewOptions()
         self.world = WorldScene(scene, world, robot_radius=config.robot_radius)
@@ -245,6 +246,7 @@ class SessionView:
             self.world.show_trail(frame.trail, frame.trail_start, frame.state.episode)
             costs.lap("trail")
             self.perception.show((x, y, theta), frame.observation, costs.lap)
+            self.regions.set_near_depth(frame.state.near_depth)
             self.regions.set_visible(options.regions, options.region_labels)
             self.regions.show(frame.variant, frame.rlpr)
             costs.lap("regions")

@@ -1,0 +1,213 @@
+"""The web visualiser under a named reading, without a browser: ``serve --reading`` and the
+settings check the name; a session simulates, sees and learns under its reading; switching
+the reading restarts learning and keeps world, noise and learner settings; a policy or demo
+policy trained under another reading switches the session to it; the REST API reports the
+reading and switches it, with a clear 422 for a bad name.
+
+Only one reading ships today, so the tests add a second one (``test-deep``: the first guess
+with 0.75 m near regions, longer steps and GRLPR's "each" step) to READINGS, in this process.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from pydantic import ValidationError
+
+from app.cli import main
+from app.web import WebSettings
+from app.web.commands import (
+    SetConfig,
+    SetLearnConfig,
+    SetLearning,
+    SetReading,
+    SetVariant,
+    Step,
+)
+from app.web.readings import learn_under, sim_under
+from app.web.session import Session
+from app.web.worlds import WorldView, load_world_view
+from rlpr import readings
+from rlpr.qlambda import LearnConfig
+from rlpr.readings import DEFAULT_READING, READINGS, get_reading, reading_names
+from sim.config import SimConfig
+
+TIMEOUT = 10.0
+OTHER = "test-deep"
+TOKEN = "present"
+
+
+@pytest.fixture(scope="module")
+def office() -> WorldView:
+    return load_world_view("office")
+
+
+@pytest.fixture
+def other(monkeypatch: pytest.MonkeyPatch) -> str:
+    """A second reading, differing from the default in the simulator, the regions and the
+    learner."""
+    base = get_reading(DEFAULT_READING)
+    monkeypatch.setitem(readings.READINGS, OTHER, base.model_copy(update={
+        "near_depth": 0.75 if base.near_depth != 0.75 else 0.5,
+        "forward_step": 0.2 if base.forward_step != 0.2 else 0.15,
+        "grlpr_step": "each" if base.grlpr_step != "each" else "split"}))
+    return OTHER
+
+
+def _session(office: WorldView, **options: Any) -> Session:
+    session = Session("s", office, seed=2, **options)
+    session.start()
+    return session
+
+
+# --- settings and serve --reading -----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", reading_names())
+def test_the_settings_take_every_reading(name: str) -> None:
+    assert WebSettings(reading=name).reading == name
+
+
+def test_the_settings_default_to_the_default_reading_and_refuse_others() -> None:
+    assert WebSettings().reading == DEFAULT_READING
+    with pytest.raises(ValidationError, match="unknown reading 'nope': expected one of") as error:
+        WebSettings(reading="nope")
+    assert all(name in str(error.value) for name in READINGS)
+
+
+def test_serve_lists_reading_in_its_help(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["serve", "--help"])
+    out = capsys.readouterr().out
+    assert "--reading NAME" in out
+    assert all(name in out.replace("-\n", "-").replace(" ", "") for name in READINGS)
+
+
+def test_serve_refuses_an_unknown_reading_in_one_line(capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["serve", "--no-browser", "--reading", "nope"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "Traceback" not in err
+    assert "--reading: invalid choice: 'nope'" in err
+
+
+@pytest.mark.parametrize("given", [None, "other"])
+def test_serve_passes_the_reading_to_the_app(given: str | None, other: str,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    import app.web
+
+    seen: list[WebSettings] = []
+
+    def fake_create_app(settings: WebSettings) -> Any:
+        seen.append(settings)
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(app.web, "create_app", fake_create_app)
+    argv = ["serve", "--no-browser", "--port", "0"]
+    if given:
+        argv += ["--reading", other]
+    assert main(argv) == 2  # the fake's error, as a one-line message
+    assert seen[0].reading == (other if given else DEFAULT_READING)
+
+
+# --- a session under its reading --------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", [*reading_names(), OTHER])
+def test_a_session_simulates_sees_and_learns_under_its_reading(
+        name: str, other: str, office: WorldView) -> None:
+    reading = get_reading(name)
+    session = _session(office, reading=name, config=SimConfig(rho=4, sigma=0.8))
+    try:
+        state = session.send(Step(20)).result(TIMEOUT)
+        assert state.reading == name and state.reading_note == ""
+        assert state.sim == reading.sim(rho=4, sigma=0.8)
+        assert state.learn == reading.learn()
+        assert state.near_depth == reading.near_depth
+        depth = session.call(lambda learner: learner.agent.repr.near_depth).result(TIMEOUT)
+        assert depth == reading.near_depth
+    finally:
+        session.close()
+
+
+def test_an_unknown_reading_is_refused(office: WorldView) -> None:
+    with pytest.raises(ValueError, match="unknown reading 'nope'"):
+        Session("s", office, reading="nope")
+    session = _session(office)
+    try:
+        with pytest.raises(ValueError, match="unknown reading 'nope'"):
+            session.send(SetReading("nope")).result(TIMEOUT)
+        assert session.send(Step()).result(TIMEOUT).reading == DEFAULT_READING  # still runs
+    finally:
+        session.close()
+
+
+def test_switching_the_reading_restarts_learning_and_keeps_the_rest(
+        other: str, office: WorldView) -> None:
+    changes: list[str] = []
+    session = _session(office, on_reading_change=changes.append)
+    try:
+        session.send(SetConfig(SimConfig(rho=7, sigma=0.6, prolongation=0.05)))
+        session.send(SetLearnConfig(LearnConfig(epsilon=0.3, alpha=0.1, grlpr=True)))
+        session.send(SetVariant("split"))
+        before = session.send(Step(300)).result(TIMEOUT)
+        assert before.observations > 1
+        session.send(SetLearning(False))
+        after = session.send(SetReading(other)).result(TIMEOUT)
+        reading = get_reading(other)
+        assert (after.reading, after.near_depth) == (other, reading.near_depth)
+        assert after.reading_note == f"reading changed to {other}: learning restarted"
+        assert after.observations <= 1 and after.policy == f"new learner (reading {other})"
+        assert after.sim == reading.sim(rho=7, sigma=0.6, prolongation=0.05)
+        assert after.learn == reading.learn(epsilon=0.3, alpha=0.1, grlpr=True)
+        assert (after.world, after.variant, after.learning) == ("office", "split", False)
+        assert after.goals == after.collisions == 0
+        assert changes == [other]
+        depth = session.call(lambda learner: learner.agent.repr.near_depth).result(TIMEOUT)
+        assert depth == reading.near_depth
+        again = session.send(SetReading(other)).result(TIMEOUT)  # the same: nothing happens
+        assert changes == [other] and again.policy == after.policy
+        back = session.send(SetReading(DEFAULT_READING)).result(TIMEOUT)
+        assert back.sim == get_reading(DEFAULT_READING).sim(rho=7, sigma=0.6, prolongation=0.05)
+        assert changes == [other, DEFAULT_READING]
+    finally:
+        session.close()
+
+
+def test_switching_keeps_the_robot_where_it_is(other: str, office: WorldView) -> None:
+    session = _session(office)
+    try:
+        session.send(Step(5)).result(TIMEOUT)
+        pose = session.state.pose
+        assert session.send(SetReading(other)).result(TIMEOUT).pose == pose
+    finally:
+        session.close()
+
+
+def test_a_new_config_keeps_the_fields_of_the_sessions_reading(
+        other: str, office: WorldView) -> None:
+    """The panel sends whole configs: their reading fields never outvote the session's."""
+    session = _session(office, reading=other)
+    try:
+        foreign = get_reading(DEFAULT_READING).sim(rho=3)
+        state = session.send(SetConfig(foreign)).result(TIMEOUT)
+        assert state.sim == get_reading(other).sim(rho=3)
+        state = session.send(SetLearnConfig(LearnConfig(grlpr_step="split", lam=0.5))
+                             ).result(TIMEOUT)
+        assert state.learn == get_reading(other).learn(lam=0.5)
+    finally:
+        session.close()
+
+
+def test_sim_and_learn_under_a_reading_keep_what_it_leaves_open(other: str) -> None:
+    reading = get_reading(other)
+    mine = SimConfig(rho=2, sigma=0.5, prolongation=0.1, escape_actions=True, robot_radius=0.3)
+    under = sim_under(reading, mine)
+    assert under == reading.sim(rho=2, sigma=0.5, prolongation=0.1, escape_actions=True,
+                                robot_radius=0.3)
+    learn = learn_under(reading, LearnConfig(epsilon=0.2, grlpr=True))
+    assert learn == reading.learn(epsilon=0.2, grlpr=True)
+
+
