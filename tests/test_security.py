@@ -315,7 +315,9 @@ def test_loading_a_policy_that_fits_still_works(
 ) -> None:
     session, control = controller
     control.storage.save_policy("split", _policy(variant="split"), create=True)
-    assert control.load("split") == "policy split (tabular)"
+    # its meta names no reading: it drives under the session's, and the label says so
+    assert control.load("split") == (f"policy split (tabular); it names no reading, so it "
+                                     f"drives under {session.state.reading}")
     assert session.state.variant == "split"
 
 

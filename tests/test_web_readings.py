@@ -10,14 +10,18 @@ with 0.75 m near regions, longer steps and GRLPR's "each" step) to READINGS, in 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
 from pydantic import ValidationError
 
 from app.cli import main
+from app.storage import Storage
 from app.web import WebSettings
 from app.web.commands import (
+    AdoptPolicy,
     SetConfig,
     SetLearnConfig,
     SetLearning,
@@ -25,11 +29,19 @@ from app.web.commands import (
     SetVariant,
     Step,
 )
-from app.web.readings import learn_under, sim_under
+from app.web.controller import SessionController, TrainingListener
+from app.web.jobs import JobPool
+from app.web.learner import Learner
+from app.web.readings import learn_under, policy_reading, sim_under
 from app.web.session import Session
+from app.web.setup import Noise, Setup
+from app.web.stage import Stage, demo_policy_names, demo_policy_reading
 from app.web.worlds import WorldView, load_world_view
 from rlpr import readings
+from rlpr.demo_policies import DEMOS_DIR
+from rlpr.evaluation import load_any_policy_with_meta
 from rlpr.qlambda import LearnConfig
+from rlpr.qtable import new_table
 from rlpr.readings import DEFAULT_READING, READINGS, get_reading, reading_names
 from sim.config import SimConfig
 
@@ -209,5 +221,119 @@ def test_sim_and_learn_under_a_reading_keep_what_it_leaves_open(other: str) -> N
                                 robot_radius=0.3)
     learn = learn_under(reading, LearnConfig(epsilon=0.2, grlpr=True))
     assert learn == reading.learn(epsilon=0.2, grlpr=True)
+
+
+# --- policies trained under a reading ---------------------------------------------------
+
+
+@pytest.fixture
+def controlled(office: WorldView, tmp_path: Path) -> Iterator[tuple[Session, SessionController]]:
+    session = _session(office)
+    jobs = JobPool(1)
+    try:
+        yield session, SessionController(session, jobs, Storage(tmp_path), TrainingListener())
+    finally:
+        jobs.close()
+        session.close()
+
+
+def test_loading_a_policy_switches_to_the_reading_it_was_trained_under(
+        other: str, controlled: tuple[Session, SessionController]) -> None:
+    session, controller = controlled
+    session.send(SetReading(other))
+    rows = session.send(Step(300)).result(TIMEOUT).observations
+    controller.save("deep")
+    meta = controller.storage.policy_entry("deep").meta
+    assert meta["reading"] == other and meta["near_depth"] == get_reading(other).near_depth
+    session.send(SetReading(DEFAULT_READING)).result(TIMEOUT)
+    label = controller.load("deep")
+    assert label == f"policy deep (tabular), under reading {other} (the one it was trained under)"
+    state = session.state
+    assert state.reading == other and state.near_depth == get_reading(other).near_depth
+    assert state.reading_note == (f"reading changed to {other}: policy deep (tabular) was "
+                                  "trained under it")
+    assert state.observations in (rows, rows + 1)  # the table was adopted, not reset
+    assert controller.load("deep") == "policy deep (tabular)"  # the same reading: no switch
+
+
+def test_a_policy_that_names_no_reading_drives_under_the_sessions(
+        other: str, controlled: tuple[Session, SessionController]) -> None:
+    session, controller = controlled
+    session.send(Step(50)).result(TIMEOUT)
+    controller.save("plain")
+    path = controller.storage.find_policy("plain")
+    from rlpr.policy import load_policy, save_policy
+
+    policy = load_policy(path)
+    meta = {k: v for k, v in policy.meta.items() if k != "reading"}
+    save_policy(path, policy.table, meta)
+    session.send(SetReading(other)).result(TIMEOUT)
+    assert controller.load("plain") == (f"policy plain (tabular); it names no reading, so it "
+                                        f"drives under {other}")
+    assert session.state.reading == other
+
+
+def test_an_adopted_table_of_another_reading_switches_the_session(
+        other: str, office: WorldView) -> None:
+    session = _session(office)
+    try:
+        sim = session.state.sim
+        table = new_table(sim.num_rays + 1, sim.num_actions, 1 << 11)
+        state = session.send(AdoptPolicy(table, "eq1", True, "trained +100 episodes",
+                                         reading=other)).result(TIMEOUT)
+        assert state.reading == other and state.learn.grlpr
+        assert state.reading_note == (f"reading changed to {other}: trained +100 episodes was "
+                                      "trained under it")
+        kept = session.send(AdoptPolicy(table, "eq1", False, "no reading")).result(TIMEOUT)
+        assert kept.reading == other  # None: the session's own
+    finally:
+        session.close()
+
+
+@pytest.mark.parametrize("name", demo_policy_names())
+def test_every_demo_policy_names_a_known_reading(name: str) -> None:
+    reading = demo_policy_reading(name)
+    assert reading in READINGS
+    entry_meta = load_any_policy_with_meta(DEMOS_DIR / f"{name}.npz")[1]
+    assert policy_reading(entry_meta) == reading
+
+
+def test_a_demo_switches_to_its_policys_reading(other: str,
+                                                controlled: tuple[Session, SessionController]
+                                                ) -> None:
+    session, controller = controlled
+
+    class Panel:
+        def reflect_noise(self, sim: SimConfig) -> None: ...
+        def reflect_speed(self, speed: float | None) -> None: ...
+        def reflect_views(self, views: object) -> None: ...
+        def reflect_explore(self, *args: object) -> None: ...
+
+    class NoCompanion:
+        def set_policy(self, name: str | None) -> None: ...
+
+    stage = Stage(controller, Panel(), NoCompanion())  # type: ignore[arg-type]
+    session.send(SetReading(other)).result(TIMEOUT)
+    policy = demo_policy_names()[0]
+    state = stage.apply(Setup(world="office", noise=Noise(rho=3), policy=policy,
+                              learning=False), "demo: test")
+    wanted = demo_policy_reading(policy)
+    assert wanted is not None and wanted != other
+    assert state.reading == wanted and state.sim.rho == 3
+    assert state.sim == get_reading(wanted).sim(rho=3)
+    assert state.policy == f"{policy} (demo: test)"
+    fresh = stage.apply(Setup(policy="new"), "lesson: test")  # a new learner keeps it
+    assert fresh.reading == wanted
+
+
+def test_the_learner_snapshot_records_the_reading(other: str, office: WorldView) -> None:
+    session = _session(office, reading=other)
+    try:
+        snapshot = session.call(Learner.snapshot).result(TIMEOUT)
+        assert snapshot.reading == other
+        assert snapshot.near_depth == get_reading(other).near_depth
+        assert snapshot.learn.grlpr_step == get_reading(other).grlpr_step
+    finally:
+        session.close()
 
 

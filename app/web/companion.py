@@ -18,12 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.web.readings import learn_under, sim_under
 from app.web.scene import line_colour, robot_wxyz, trail_segments
 from app.web.session import Frame
 from app.web.worlds import WorldView
 from rlpr.evaluation import LoadedPolicy
 from rlpr.explore import ExploringAgent
 from rlpr.qlambda import LearnConfig
+from rlpr.readings import get_reading
 from sim.config import COLLISION, GOAL, SimConfig
 
 MAX_STEPS_PER_FRAME = 20
@@ -46,9 +48,14 @@ class Companion:
     """The orange robot of one session's scene."""
 
     def __init__(self, scene: viser.SceneApi, policies: Callable[[str], LoadedPolicy],
-                 readout: viser.GuiMarkdownHandle, seed: int = 7) -> None:
+                 readout: viser.GuiMarkdownHandle, seed: int = 7,
+                 readings: Callable[[str], str | None] | None = None) -> None:
+        """``readings(name)``: the reading policy ``name`` was trained under; the companion
+        simulates and sees under it, with the session's noise (None, or no ``readings``:
+        the session's reading)."""
         self._scene = scene
         self._policies = policies
+        self._readings = readings
         self._readout = readout
         self._seed = seed
         self._lock = threading.Lock()
@@ -96,10 +103,14 @@ class Companion:
 
     def _start(self, name: str, world: WorldView, sim: SimConfig, frame: Frame) -> None:
         loaded = self._policies(name)
-        learn = LearnConfig(grlpr=loaded.grlpr)
+        own = self._readings(name) if self._readings is not None else None
+        reading = get_reading(own or frame.state.reading)
+        learn = learn_under(reading, LearnConfig(grlpr=loaded.grlpr))
         self._seed += 1
-        agent = ExploringAgent(world.world, sim, learn, variant=loaded.variant,  # type: ignore[arg-type]
-                               seed=self._seed, table=loaded.table)
+        agent = ExploringAgent(world.world, sim_under(reading, sim), learn,
+                               variant=loaded.variant,  # type: ignore[arg-type]
+                               near_depth=reading.near_depth, seed=self._seed,
+                               table=loaded.table)
         agent.learning = False
         agent.start_episode()
         self._agent, self._name = agent, name

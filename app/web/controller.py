@@ -22,6 +22,7 @@ from app.storage import Storage, StorageError, default_data_dir
 from app.web.commands import AdoptPolicy, Play, SetWorld
 from app.web.jobs import Job, JobContext, JobPool
 from app.web.learner import Learner, LearnerSnapshot
+from app.web.readings import policy_reading
 from app.web.session import Session
 from app.web.worlds import WorldView, all_world_names, load_world_view
 from rlpr.evaluation import LoadedPolicy, load_any_policy
@@ -75,10 +76,10 @@ class TrainingListener:
 
 
 def _meta(snapshot: LearnerSnapshot, grlpr: bool) -> dict[str, object]:
-    return {"world": snapshot.world.name, "variant": snapshot.variant, "grlpr": grlpr,
-            "num_actions": snapshot.sim.num_actions, "num_rays": snapshot.sim.num_rays,
-            "near_depth": snapshot.near_depth, "episodes": snapshot.episodes,
-            "source": f"rlpr-lab serve ({snapshot.label})"}
+    return {"world": snapshot.world.name, "reading": snapshot.reading, "variant": snapshot.variant,
+            "grlpr": grlpr, "num_actions": snapshot.sim.num_actions,
+            "num_rays": snapshot.sim.num_rays, "near_depth": snapshot.near_depth,
+            "episodes": snapshot.episodes, "source": f"rlpr-lab serve ({snapshot.label})"}
 
 
 def train_snapshot(snapshot: LearnerSnapshot, episodes: int, ctx: JobContext | None = None,
@@ -165,7 +166,8 @@ class SessionController:
             listener.training_progress(0.0, f"training {episodes} episodes…")
             table = train_snapshot(snapshot, episodes, ctx, on_block)
             label = f"trained +{episodes} episodes ({offset + episodes} in the background)"
-            self.session.send(AdoptPolicy(table, snapshot.variant, snapshot.learn.grlpr, label))
+            self.session.send(AdoptPolicy(table, snapshot.variant, snapshot.learn.grlpr, label,
+                                          reading=snapshot.reading))
             last = self.curve[-1] if self.curve else None
             rates = "" if last is None else (
                 f": success {last.success_rate:.0%}, collisions {last.collision_rate:.0%}")
@@ -201,7 +203,10 @@ class SessionController:
 
     def load(self, name: str) -> str:
         """Drive with a saved policy (tabular, GRLPR or rlpr-only); returns a label.
-        ValueError (nothing adopted) for a policy that does not fit the session."""
+        ValueError (nothing adopted) for a policy that does not fit the session. A policy
+        trained under another reading than the session's (its meta, app.web.readings)
+        switches the session to that reading: a policy drives in the simulator and with the
+        regions it was learned in."""
         storage = self.storage
         try:
             path = storage.find_policy(name)
@@ -216,8 +221,14 @@ class SessionController:
         loaded = load_any_policy(path)
         check_fits(loaded, sim, f"policy {name!r}")
         label = f"policy {name} ({loaded.kind})"
-        self.session.send(AdoptPolicy(loaded.table, loaded.variant,  # type: ignore[arg-type]
-                                      loaded.grlpr, label)).result(TIMEOUT)
+        reading, before = policy_reading(meta), self.session.state.reading
+        state = self.session.send(AdoptPolicy(
+            loaded.table, loaded.variant, loaded.grlpr, label,  # type: ignore[arg-type]
+            reading=reading)).result(TIMEOUT)
+        if reading is None:
+            return f"{label}; it names no reading, so it drives under {state.reading}"
+        if state.reading != before:
+            return f"{label}, under reading {state.reading} (the one it was trained under)"
         return label
 
     # --- transfer ----------------------------------------------------------------------

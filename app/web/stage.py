@@ -32,10 +32,11 @@ from app.web.commands import (
 )
 from app.web.controller import SessionController, check_fits
 from app.web.learner import copy_table
+from app.web.readings import policy_reading
 from app.web.session import SessionState
 from app.web.setup import NEW_LEARNER, Setup, Views
 from rlpr.demo_policies import DEMOS_DIR, load_manifest
-from rlpr.evaluation import LoadedPolicy, load_any_policy
+from rlpr.evaluation import LoadedPolicy, load_any_policy_with_meta
 from rlpr.qtable import new_table
 from rlpr.regions import Variant, num_bits
 from sim.config import SimConfig
@@ -44,18 +45,28 @@ TIMEOUT = 30.0
 
 
 @lru_cache(maxsize=16)
-def _load(path: Path, stamp: float) -> LoadedPolicy:
-    return load_any_policy(path)
+def _load(path: Path, stamp: float) -> tuple[LoadedPolicy, str | None]:
+    loaded, meta = load_any_policy_with_meta(path)
+    return loaded, policy_reading(meta)
+
+
+def _demo_file(name: str, folder: Path) -> tuple[LoadedPolicy, str | None]:
+    path = folder / load_manifest(folder).entry(name).file
+    try:
+        return _load(path, path.stat().st_mtime)
+    except OSError as error:
+        raise ValueError(f"{path}: {error.strerror}; run 'rlpr-lab demo build'") from None
 
 
 def demo_policy(name: str, folder: Path = DEMOS_DIR) -> LoadedPolicy:
     """A shipped demo policy (read once per file; the caller gets its own table)."""
-    path = folder / load_manifest(folder).entry(name).file
-    try:
-        loaded = _load(path, path.stat().st_mtime)
-    except OSError as error:
-        raise ValueError(f"{path}: {error.strerror}; run 'rlpr-lab demo build'") from None
+    loaded, _ = _demo_file(name, folder)
     return loaded._replace(table=copy_table(loaded.table))
+
+
+def demo_policy_reading(name: str, folder: Path = DEMOS_DIR) -> str | None:
+    """The reading a shipped demo policy was trained under (None: its file does not say)."""
+    return _demo_file(name, folder)[1]
 
 
 def demo_policy_names(folder: Path = DEMOS_DIR) -> list[str]:
@@ -87,6 +98,9 @@ class Stage:
     panel: Reflects
     companion: CompanionSlot
     policies: Callable[[str], LoadedPolicy] = demo_policy
+    readings: Callable[[str], str | None] = demo_policy_reading
+    """The reading a policy of ``policies`` was trained under: adopting it switches the
+    session to that reading (None: the session's own)."""
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()  # one setup at a time per session
@@ -157,4 +171,4 @@ class Stage:
         loaded = self.policies(name)
         check_fits(loaded, state.sim, f"demo policy {name!r}")
         return AdoptPolicy(loaded.table, loaded.variant, loaded.grlpr,  # type: ignore[arg-type]
-                           f"{name} ({label})", setup.learning)
+                           f"{name} ({label})", setup.learning, reading=self.readings(name))

@@ -27,7 +27,7 @@ from app.web.explore import ExplorePanel
 from app.web.lessons import LESSONS_DIR, Lesson, LessonStep, load_lessons
 from app.web.livecurve import LiveCurve
 from app.web.setup import Views
-from app.web.stage import Stage, demo_policy, demo_policy_names
+from app.web.stage import Stage, demo_policy, demo_policy_names, demo_policy_reading
 from app.web.view import SessionView
 from sim.config import SimConfig
 
@@ -91,7 +91,8 @@ class TeachingPanel:
         self.previous.on_click(lambda event: self._move(-1, event))
         self.next.on_click(lambda event: self._move(+1, event))
         self.curve = LiveCurve(gui)
-        self.companion = Companion(scene, demo_policy, self.two_robots)
+        self.companion = Companion(scene, demo_policy, self.two_robots,
+                                   readings=demo_policy_reading)
         self.stage = Stage(controller, self, self.companion)
         view.frame_followers += [self.curve.show, self.companion.show]
 
