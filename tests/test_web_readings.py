@@ -10,16 +10,18 @@ with 0.75 m near regions, longer steps and GRLPR's "each" step) to READINGS, in 
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
+from fastapi.testclient import TestClient
 from pydantic import ValidationError
 
 from app.cli import main
 from app.storage import Storage
-from app.web import WebSettings
+from app.web import WebSettings, create_app
 from app.web.commands import (
     AdoptPolicy,
     SetConfig,
@@ -337,3 +339,59 @@ def test_the_learner_snapshot_records_the_reading(other: str, office: WorldView)
         session.close()
 
 
+# --- the hub and the REST API -----------------------------------------------------------
+
+
+@pytest.fixture
+def shared(other: str) -> Iterator[TestClient]:
+    settings = WebSettings(port=0, shared=True, presenter_token=TOKEN, max_jobs=1,
+                           reading=other)
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
+def _command(client: TestClient, body: dict[str, Any]) -> Any:
+    return client.post("/api/sessions/shared/commands", json=body,
+                       headers={"X-Presenter-Token": TOKEN})
+
+
+def test_rest_reports_and_switches_the_reading(other: str, shared: TestClient) -> None:
+    health = shared.get("/api/health").json()
+    assert health["reading"] == other and health["readings"] == list(READINGS)
+    state = shared.get("/api/sessions/shared").json()
+    assert state["reading"] == other  # serve --reading: the sessions start under it
+    assert state["near_depth"] == get_reading(other).near_depth
+    switched = _command(shared, {"command": "reading", "reading": DEFAULT_READING})
+    assert switched.status_code == 200
+    body = switched.json()
+    assert body["reading"] == DEFAULT_READING
+    assert body["reading_note"] == f"reading changed to {DEFAULT_READING}: learning restarted"
+    assert body["sim"] == get_reading(DEFAULT_READING).sim().model_dump(mode="json")
+    assert shared.get("/api/sessions/shared").json()["reading"] == DEFAULT_READING
+
+
+def test_rest_refuses_a_bad_reading_clearly(shared: TestClient) -> None:
+    bad = _command(shared, {"command": "reading", "reading": "nope"})
+    assert bad.status_code == 422
+    text = str(bad.json())
+    assert "unknown reading 'nope': expected one of" in text
+    assert all(name in text for name in READINGS)
+    missing = _command(shared, {"command": "reading"})
+    assert missing.status_code == 422 and "needs 'reading'" in str(missing.json())
+    assert _command(shared, {"command": "reading", "reading": 5}).status_code == 422
+
+
+def test_a_reading_change_cancels_the_sessions_background_training(
+        other: str, shared: TestClient) -> None:
+    context = shared.app.state.context  # type: ignore[attr-defined]
+    controller = context.hub.controller("shared")
+    job = controller.train(20_000)
+    deadline = time.monotonic() + 30
+    while job.info().status == "queued" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _command(shared, {"command": "reading", "reading": DEFAULT_READING}
+                    ).status_code == 200
+    while not job.done() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert job.info().status == "cancelled"
+    assert shared.get("/api/sessions/shared").json()["reading"] == DEFAULT_READING

@@ -20,6 +20,7 @@ from app.web import WebSettings
 from app.web.bench_clients import Viewer
 from app.web.jobs import JobPool
 from app.web.live import LiveApp, serve_in_thread
+from rlpr.readings import get_reading, reading_names
 from sim.atomic import atomic_write_bytes
 from sim.loading import load_world
 
@@ -137,3 +138,32 @@ def test_a_save_in_another_process_waits_for_the_folder_lock(tmp_path: Path) -> 
 def test_bad_worker_counts_are_user_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["serve", "--workers", "0", "--no-browser"]) == 2
     assert "--workers: expected 1..64, got 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("reading", reading_names())
+def test_the_workers_sessions_follow_serve_reading_and_switch_over_rest(
+        reading: str, tmp_path: Path) -> None:
+    """``serve --workers 2 --reading NAME``: the setting reaches the worker processes, whose
+    sessions start under it; a REST 'reading' command switches a worker's session; a bad name
+    is a 422 from the front."""
+    settings = WebSettings(port=0, workers=2, data_dir=tmp_path / "data", max_jobs=2,
+                           reading=reading)
+    with serve_in_thread(settings) as live:
+        def check() -> None:
+            states = _sessions(live)
+            assert {s["reading"] for s in states} == {reading}, states
+            assert httpx.get(live.url + "api/health", timeout=20).json()["reading"] == reading
+            for state in states:
+                url = f"{live.url}api/sessions/{state['id']}/commands"
+                for name in (*reading_names(), reading):
+                    answer = httpx.post(url, json={"command": "reading", "reading": name},
+                                        timeout=20)
+                    assert answer.status_code == 200, answer.text
+                    assert answer.json()["reading"] == name
+                    assert answer.json()["sim"] == get_reading(name).sim().model_dump(
+                        mode="json")
+                bad = httpx.post(url, json={"command": "reading", "reading": "nope"},
+                                 timeout=20)
+                assert bad.status_code == 422 and "unknown reading 'nope'" in bad.text
+
+        asyncio.run(_with_tabs(live, 2, check))

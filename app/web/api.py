@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 
 import viser
 from fastapi import APIRouter, Header, HTTPException
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, field_validator, model_validator
 
 from app.api.deps import WriteAccess
 from app.api.guard import media_type
@@ -17,10 +17,21 @@ from app.web.context import Context, SessionLike
 from app.web.demos import DEMOS
 from app.web.jobs import JobInfo
 from app.web.lessons import LESSONS_DIR, load_lessons
-from app.web.session import Command, Pause, Play, Reset, SessionState, SetSpeed, Step
+from app.web.readings import check_reading
+from app.web.session import (
+    Command,
+    Pause,
+    Play,
+    Reset,
+    SessionState,
+    SetReading,
+    SetSpeed,
+    Step,
+)
 from app.web.stage import demo_policy_names
 from app.web.teaching import lesson_label
 from app.web.worlds import all_world_names
+from rlpr.readings import reading_names
 
 router = APIRouter(prefix="/api")
 COMMAND_TIMEOUT = 10.0
@@ -35,16 +46,33 @@ class Health(BaseModel):
     shared: bool
     sessions: int
     workers: int = Field(description="Processes the tabs' sessions run in (serve --workers).")
+    reading: str = Field(description="The reading new sessions start under (serve --reading).")
+    readings: list[str] = Field(description="The named readings a session can switch to.")
 
 
 class CommandRequest(BaseModel):
     """One command for a session, taking effect before its next step."""
 
-    command: Literal["play", "pause", "step", "reset", "speed"]
+    command: Literal["play", "pause", "step", "reset", "speed", "reading"]
     count: int = Field(1, ge=1, le=10_000, description="Steps to take (command 'step').")
     steps_per_second: float | None = Field(
         10.0, gt=0, le=1e6, description="Speed (command 'speed'); null = as fast as possible."
     )
+    reading: str | None = Field(
+        None, max_length=100, description="Command 'reading': simulate and learn under this "
+        "named reading (GET /api/health lists them); a new, empty learner, world and noise "
+        "kept.")
+
+    @field_validator("reading")
+    @classmethod
+    def _known(cls, name: str | None) -> str | None:
+        return None if name is None else check_reading(name)
+
+    @model_validator(mode="after")
+    def _reading_given(self) -> CommandRequest:
+        if self.command == "reading" and self.reading is None:
+            raise ValueError("command 'reading' needs 'reading': the name of a reading")
+        return self
 
     def to_command(self) -> Command:
         match self.command:
@@ -58,6 +86,9 @@ class CommandRequest(BaseModel):
                 return Reset()
             case "speed":
                 return SetSpeed(self.steps_per_second)
+            case "reading":
+                assert self.reading is not None  # checked by _reading_given
+                return SetReading(self.reading)
 
 
 @router.get("/health")
@@ -70,6 +101,8 @@ def health(context: Context) -> Health:
         shared=context.settings.shared,
         sessions=len(context.hub.sessions()),
         workers=1 if context.settings.shared else context.settings.workers,
+        reading=context.settings.reading,
+        readings=reading_names(),
     )
 
 
