@@ -1,6 +1,7 @@
-"""The controls of a session: play, pause, step, reset, speed, learn/test mode; the noise
-sliders (rho with a perfect-lines switch, prolongation, sigma); the learner (epsilon, alpha,
-gamma, lambda, GRLPR, RLPR variant) and the world. Every change takes effect on the next step.
+"""The controls of a session: play, pause, step, reset, speed, learn/test mode; the reading
+and the noise sliders (rho with a perfect-lines switch, prolongation, sigma); the learner
+(epsilon, alpha, gamma, lambda, GRLPR, RLPR variant) and the world. Every change takes effect
+on the next step.
 
 viser fires ``on_update`` also when the server sets a value (``client_id`` None): the
 handlers ignore those, so syncing a widget to the session never sends a command back.
@@ -21,6 +22,7 @@ from app.web.commands import (
     SetConfig,
     SetLearnConfig,
     SetLearning,
+    SetReading,
     SetSpeed,
     SetVariant,
     SetWorld,
@@ -29,6 +31,7 @@ from app.web.commands import (
 from app.web.session import SessionState
 from app.web.view import status_markdown
 from app.web.worlds import WorldView, list_world_names, load_world_view
+from rlpr.readings import READINGS, Reading, get_reading
 from rlpr.regions import VARIANTS
 from sim.config import SimConfig
 
@@ -49,6 +52,17 @@ class WorldCatalog(Protocol):
     def open_world(self, name: str) -> WorldView: ...
 
 __all__ = ["MAX_SLIDER_SPEED", "ControlPanel", "speed_label", "status_markdown"]
+
+
+def reading_markdown(reading: Reading, note: str = "") -> str:
+    """The reading's main numbers under its dropdown, and why it last changed."""
+    text = (f"forward step {reading.forward_step:g} m · turn {reading.turn_angle_deg:g}° · "
+            f"near regions {reading.near_depth:g} m deep · ranges {reading.line_range:g} / "
+            f"{reading.landmark_range:g} m · step limit {reading.step_limit} "
+            "(`rlpr-lab readings` lists all)")
+    if note:
+        text = f"**{note[:1].upper()}{note[1:]}.**  \n{text}"
+    return text
 
 
 def speed_label(steps_per_second: float | None) -> str:
@@ -123,8 +137,18 @@ class ControlPanel:
 
     def _noise(self, gui: viser.GuiApi, state: SessionState) -> viser.GuiFolderHandle:
         sim = state.sim
-        folder = gui.add_folder("Noise", order=1)
+        folder = gui.add_folder("Reading and noise", order=1)
         with folder:
+            names = list(READINGS)
+            if state.reading not in names:
+                names.append(state.reading)
+            self.reading = gui.add_dropdown(
+                "Reading", names, initial_value=state.reading,
+                hint="A named reading of the numbers the paper leaves open (step sizes, action "
+                "noise, sensor ranges, near-region depth, ...). Another reading is a new, "
+                "empty learner; world and noise stay")
+            self.reading_note = gui.add_markdown(
+                reading_markdown(get_reading(state.reading), state.reading_note))
             self.perfect = gui.add_checkbox(
                 "Perfect lines", sim.rho is None,
                 hint="Perfect line detection (rho = none); moving the rho slider turns it off")
@@ -138,6 +162,7 @@ class ControlPanel:
             self.sigma = gui.add_slider(
                 "sigma", min=0.0, max=1.0, step=0.05, initial_value=sim.sigma,
                 hint="Landmark reliability: a scan is correct with probability sigma")
+        self.reading.on_update(by_person(self._on_reading))
         self.perfect.on_update(by_person(self._on_noise))
         self.rho.on_update(by_person(self._on_rho))
         self.prolongation.on_update(by_person(self._on_noise))
@@ -186,6 +211,11 @@ class ControlPanel:
         speed = min(max(float(self.speed.value), 1.0), float(MAX_SLIDER_SPEED))
         self._send(SetSpeed(None if self.fastest.value else speed))
 
+    def _on_reading(self) -> None:
+        name = str(self.reading.value)
+        if name in READINGS:
+            self._send(SetReading(name))
+
     def _on_rho(self) -> None:
         if self.perfect.value:
             set_value(self.perfect, False)  # fires on_update with client_id None: ignored
@@ -227,6 +257,8 @@ class ControlPanel:
         if self.status is not None:
             self.status.content = status_markdown(state)
 
+        self._follow("reading", (state.reading, state.reading_note),
+                     lambda _: self._show_reading(state))
         self._follow("learning", state.learning, lambda v: set_value(self.learning, v))
         self._follow("variant", state.variant, lambda v: set_value(self.variant, v))
         self._follow("world", state.world, self._show_world)
@@ -237,6 +269,16 @@ class ControlPanel:
         missing = [n for n in names if n not in self.world.options]
         if missing:
             self.world.options = tuple(sorted((*self.world.options, *missing)))
+
+    def _show_reading(self, state: SessionState) -> None:
+        """Another reading (the dropdown, a loaded policy's): the widgets follow, and the
+        fields no widget holds come from the session's configs from now on."""
+        self._sim, self._learn = state.sim, state.learn
+        if state.reading not in self.reading.options:
+            self.reading.options = (*self.reading.options, state.reading)
+        set_value(self.reading, state.reading)
+        self.reading_note.content = reading_markdown(get_reading(state.reading),
+                                                     state.reading_note)
 
     def _show_world(self, name: str) -> None:
         if name not in self.world.options:
