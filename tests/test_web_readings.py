@@ -328,6 +328,39 @@ def test_a_demo_switches_to_its_policys_reading(other: str,
     assert fresh.reading == wanted
 
 
+@pytest.mark.parametrize("own_reading", [True, False])
+def test_the_companion_drives_under_its_policys_reading(own_reading: bool, other: str,
+                                                        office: WorldView) -> None:
+    import numpy as np
+    import viser
+
+    from app.web.companion import Companion
+    from app.web.session import Frame
+    from app.web.stage import demo_policy
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = _session(office, reading=other, config=SimConfig(rho=5))
+    try:
+        companion = Companion(server.scene, demo_policy, server.gui.add_markdown(""),
+                              readings=demo_policy_reading if own_reading else None)
+        name = demo_policy_names()[0]
+        companion.set_policy(name)
+        state = session.send(Step(3)).result(TIMEOUT)
+        companion.show(Frame(state=state, trail=np.zeros((0, 2)), world=office))
+        agent = companion._agent
+        assert agent is not None
+        wanted = demo_policy_reading(name) if own_reading else other
+        assert wanted is not None
+        reading = get_reading(wanted)
+        assert agent.repr.near_depth == reading.near_depth
+        assert agent.sim.config == reading.sim(rho=5)  # the session's noise
+        assert agent.learn.grlpr_step == reading.grlpr_step
+        companion.remove()
+    finally:
+        session.close()
+        server.stop()
+
+
 def test_the_learner_snapshot_records_the_reading(other: str, office: WorldView) -> None:
     session = _session(office, reading=other)
     try:
