@@ -57,10 +57,14 @@ class StudyScale:
     eval_steps: int = 1_000
 
 
+# Amended on 2026-12-15 at 16:55 UTC, after the screen and before any rung-2 result was read
+# (docs/results/calibration/README.md, "Amendment"): the screen cost 2.6 times its planned
+# core-hours, so rung 2 keeps 8 readings instead of 24 and rung 3 (8 readings, 3 seeds, 40k)
+# is dropped; the finals and the selection rule are as planned. The protocol as first written
+# had: rung 2 keep 24; rung 3 40,000 episodes, seeds 0-2, keep 8; finals keep 5.
 FULL = StudyScale("full", (
     Rung("screen", 10_000, (0,), None),
-    Rung("rung 2", 20_000, (0, 1), 24),
-    Rung("rung 3", 40_000, (0, 1, 2), 8),
+    Rung("rung 2", 20_000, (0, 1), 8),
     Rung("finals", 40_000, (0, 1, 2, 3, 4), 5),
 ), "full")
 QUICK = StudyScale("quick", (
