@@ -101,22 +101,12 @@ def slider_latency(url: str, trials: int, speed: float | None = None) -> list[fl
     return latencies
 
 
-# In the viewer's document, as soon as it exists: the time of the first animation frame after
-# the status line (sent in the same atomic() batch as the scene's first frame) is on the page.
-_FIRST_FRAME_PROBE = """
-(() => {
-  if (!location.pathname.startsWith('/viewer')) return;
-  const now = () => performance.timeOrigin + performance.now();
-  const look = () => {
-    if (document.body && document.body.innerText.includes('· episode ')) {
-      requestAnimationFrame(() => { window.__firstFrame = now(); });
-      return;
-    }
-    requestAnimationFrame(look);
-  };
-  requestAnimationFrame(look);
-})();
-"""
+# The status line is sent in the same atomic() batch as the scene's first frame: the first
+# animation frame after it is on the page is the first drawn frame. (An init script would
+# miss it: on a revisit Chromium runs init scripts in the frame's about:blank document.)
+_STATUS_SHOWN = "() => document.body && document.body.innerText.includes('\u00b7 episode ')"
+_NEXT_FRAME = ("() => new Promise(done => requestAnimationFrame("
+               "() => done(performance.timeOrigin + performance.now())))")
 
 
 def _time_to_first_frame(context: Any, url: str) -> tuple[float, bool]:
@@ -134,8 +124,8 @@ def _time_to_first_frame(context: Any, url: str) -> tuple[float, bool]:
         if time.monotonic() > deadline:
             raise RuntimeError("the landing page has no viewer frame")
         time.sleep(0.01)
-    frame.wait_for_function("() => window.__firstFrame !== undefined", timeout=60_000)
-    seconds: float = frame.evaluate("() => window.__firstFrame") / 1000 - start
+    frame.wait_for_function(_STATUS_SHOWN, timeout=60_000)  # polled every animation frame
+    seconds: float = frame.evaluate(_NEXT_FRAME) / 1000 - start
     # Playwright reports a revalidated page as the cached 200; the request shows it was asked
     # with the cached ETag (and the server answered 304 Not Modified)
     cached = bool(responses) and "if-none-match" in responses[0].request.all_headers()
@@ -149,7 +139,6 @@ def first_frame_seconds(url: str) -> dict[str, float]:
 
     with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = _browser(playwright, profile)
-        context.add_init_script(_FIRST_FRAME_PROBE)
         first, _ = _time_to_first_frame(context, url)
         time.sleep(1.0)  # the first tab's session is freed
         again, cached = _time_to_first_frame(context, url)
