@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import SimpleNamespace
@@ -21,6 +20,7 @@ import httpx
 import numpy as np
 import pytest
 import viser
+from browser_support import wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.storage import Storage
@@ -31,16 +31,6 @@ from sim.validate import reachability
 
 CONNECT_TIMEOUT_MS = 60_000
 ROOM = [(1.0, 1.0), (7.0, 1.0), (7.0, 5.0), (1.0, 5.0), (1.0, 1.0)]
-
-
-def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = "") -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what or condition}")
 
 
 @pytest.fixture
