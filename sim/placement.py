@@ -13,14 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from sim.arrays import WorldArrays
-from sim.config import SimParams
-from sim.kernels.geometry import visible_intervals, walls_near
-from sim.kernels.noise import cut_holes, pieces_to_lines
+from sim.kernels.geometry import walls_near
 from sim.kernels.robot import clearance
-from sim.kernels.sensing import SensorBuffers, landmark_scan, observe, to_robot_frame
+from sim.kernels.sensing import detect_lines, landmark_scan, observe
 from sim.simulator import Simulator
 from sim.validate import Reachability, reachability
 from sim.world import World
@@ -117,36 +114,7 @@ def sense_at(sim: Simulator, pose: Pose, frozen: FrozenNoise | None = None) -> N
     b.holes[:] = frozen.holes
     b.hole_count[:] = frozen.hole_count
     b.jitter[:] = frozen.jitter
-    sim.num_lines = int(detect_frozen(sim.pose, a.walls, params, b))
+    # the observation's own line detection (merged lines included), with nothing drawn
+    sim.num_lines = int(detect_lines(sim.pose, a.walls, params, sim.rng, b, False, False))
 
 
-@njit(cache=True)
-def detect_frozen(pose: np.ndarray, walls: np.ndarray, params: SimParams,
-                  buf: SensorBuffers) -> int:
-    """``sim.kernels.sensing.detect_lines`` with the holes and jitter already in ``buf``
-    (nothing drawn): visible parts, cut by the holes, jittered, prolonged, robot frame."""
-    n_near = buf.counts[0]
-    n_vis = visible_intervals(
-        pose[0], pose[1], params.line_range, walls, buf.near, n_near,
-        buf.vis_wall, buf.vis_t0, buf.vis_t1, buf.scratch,
-    )
-    buf.counts[1] = n_vis
-    if params.rho >= 0:
-        n_pieces = cut_holes(
-            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.holes, buf.hole_count,
-            buf.piece_wall, buf.piece_t0, buf.piece_t1,
-        )
-        n_lines = pieces_to_lines(
-            walls, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
-            params.endpoint_jitter, params.prolongation, buf.lines_world,
-        )
-    else:
-        n_pieces = n_vis
-        n_lines = pieces_to_lines(
-            walls, buf.vis_wall, buf.vis_t0, buf.vis_t1, n_vis, buf.jitter,
-            0.0, params.prolongation, buf.lines_world,
-        )
-    buf.counts[2] = n_pieces
-    buf.counts[3] = n_lines
-    to_robot_frame(pose, buf.lines_world, n_lines, buf.lines)
-    return n_lines

@@ -26,8 +26,11 @@ def rng_state(sim: Simulator) -> object:
     return sim.rng.bit_generator.state
 
 
-def test_frozen_noise_gives_the_same_scan_again_and_draws_nothing() -> None:
-    sim = Simulator(load_world("office"), SimConfig(rho=20, sigma=0.5), seed=2)
+@pytest.mark.parametrize("merge_collinear", [False, True])
+def test_frozen_noise_gives_the_same_scan_again_and_draws_nothing(
+        merge_collinear: bool) -> None:
+    sim = Simulator(load_world("office"), SimConfig(rho=20, sigma=0.5,
+                                                    merge_collinear=merge_collinear), seed=2)
     sim.reset(NEXT_TO_WALL)
     lines, landmarks = sim.buffers.lines[:sim.num_lines].copy(), sim.buffers.landmarks.copy()
     frozen = freeze(sim)
@@ -39,8 +42,10 @@ def test_frozen_noise_gives_the_same_scan_again_and_draws_nothing() -> None:
     np.testing.assert_array_equal(sim.buffers.landmarks, landmarks)
 
 
-def test_frozen_holes_stay_where_they_are_in_the_world() -> None:
-    sim = Simulator(load_world("office"), SimConfig(rho=30), seed=5)
+@pytest.mark.parametrize("merge_collinear", [False, True])
+def test_frozen_holes_stay_where_they_are_in_the_world(merge_collinear: bool) -> None:
+    sim = Simulator(load_world("office"), SimConfig(rho=30, merge_collinear=merge_collinear),
+                    seed=5)
     sim.reset(CENTRED)
     frozen = freeze(sim)
     pieces_before = sim.buffers.lines_world[:sim.num_lines].copy()

@@ -162,9 +162,12 @@ def _near_lines(buf: SensorBuffers) -> int:
 @njit(cache=True)
 def detect_lines(
     pose: np.ndarray, walls: np.ndarray, params: SimParams, rng: np.random.Generator,
-    buf: SensorBuffers, redraw_holes: bool,
+    buf: SensorBuffers, redraw_holes: bool, draw_jitter_too: bool,
 ) -> int:
     """Visible parts of the walls, cut by the rho holes, jittered, prolonged, robot frame.
+
+    ``redraw_holes`` / ``draw_jitter_too`` False: the holes / the jitter already in ``buf``
+    are used as they are (frozen noise, ``sim.placement``), nothing is drawn for them.
 
     With ``merge_collinear`` the visible parts are first joined into the lines of collinear
     walls (sim/lines.py), and holes, jitter and prolongation apply to those lines.
@@ -191,7 +194,8 @@ def detect_lines(
             units, unit, t0, t1, n_units, buf.holes, buf.hole_count,
             buf.piece_wall, buf.piece_t0, buf.piece_t1,
         )
-        draw_jitter(rng, n_pieces, buf.jitter)
+        if draw_jitter_too:
+            draw_jitter(rng, n_pieces, buf.jitter)
         n_lines = pieces_to_lines(
             units, buf.piece_wall, buf.piece_t0, buf.piece_t1, n_pieces, buf.jitter,
             params.endpoint_jitter, params.prolongation, buf.lines_world,
@@ -220,7 +224,7 @@ def observe(
     sensor_range = max(params.line_range, params.landmark_range)
     buf.counts[0] = walls_near(pose[0], pose[1], sensor_range, walls, buf.near)
     landmark_scan(pose, walls, landmarks, params, rng, buf)
-    return detect_lines(pose, walls, params, rng, buf, params.redraw_per_step)
+    return detect_lines(pose, walls, params, rng, buf, params.redraw_per_step, True)
 
 
 @njit(cache=True)
