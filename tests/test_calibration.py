@@ -39,7 +39,8 @@ def test_the_default_reading_is_what_the_configs_default_to() -> None:
     assert reading.sim() == SimConfig()
     assert reading.learn() == train.learn
     assert reading.near_depth == train.near_depth
-    assert reading_of(SimConfig(), train.near_depth, train.learn) == reading
+    assert reading_of(SimConfig(), train.near_depth, train.learn,
+                      reading.transfer_source_rho) == reading
 
 
 def test_first_guess_is_selectable_and_complete() -> None:

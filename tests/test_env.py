@@ -88,7 +88,8 @@ def test_collision_terminates_with_negative_reward() -> None:
     environment = RLPRNavEnv(small_office_world())
     environment.reset(seed=0, options={"pose": (0.4, 1.0, np.pi)})  # facing the wall at x = 0
     _, reward, terminated, truncated, info = environment.step(0)
-    assert (reward, terminated, truncated, info["status"]) == (-1.0, True, False, "collision")
+    assert reward == SimConfig().reward_collision < 0
+    assert (terminated, truncated, info["status"]) == (True, False, "collision")
 
 
 def test_goal_terminates_with_positive_reward() -> None:

@@ -15,6 +15,14 @@ from rlpr.experiments.configs import checkpoint_episodes
 from rlpr.experiments.data import Stat, smooth
 from rlpr.experiments.sweep import job_key
 from rlpr.experiments.worlds import TARGETS
+from rlpr.readings import DEFAULT_READING, get_reading
+
+
+def _source_label() -> str:
+    """conf's series that is also fig8's tabular source under the default reading (its
+    transfer_source_rho), or None when fig8 trains its source at another noise."""
+    rho = get_reading(DEFAULT_READING).transfer_source_rho
+    return {None: "perfect lines", 10: "rho = 10"}.get(rho, "")
 
 
 def _key(experiment: str, label: str, seed: int = 0) -> str:
@@ -27,15 +35,22 @@ def test_runs_are_shared_between_experiments() -> None:
     assert _key("fig5", "rho = 20") == _key("fig5-prolong", "rho = 20")
     assert _key("fig5", "rho = 1") == _key("fig5-prolong", "rho = 1")
     assert _key("fig7", "perfect lines") == _key("fig8", "grlpr")
-    assert _key("conf", "perfect lines") == _key("fig8", "tabular")
+    source_rho = get_reading(DEFAULT_READING).transfer_source_rho
+    if _source_label():
+        assert _key("conf", _source_label()) == _key("fig8", "tabular")
+    else:  # a source noise conf does not train at: fig8's source is a run of its own
+        assert _key("fig8", "tabular") not in {_key("conf", "perfect lines"),
+                                                _key("conf", "rho = 10")}
     assert _key("fig5", "rho = 20") != _key("fig5", "rho = 20", seed=1)
     assert _key("fig5", "rho = 20") != _key("fig5-prolong", "rho = 20, prolongation 5 cm")
     every = jobs_for(list(plans(FULL).values()), FULL, [0, 1])
     trains = [j for j in every if j.kind == "train"]
-    # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 1 (fig8 tabular)
-    # + 1 (conf rho 10) + 2 (transfer-init in loop: from scratch and initialised; its source
-    # is conf's run) + 1 (fig8-escape: tabular with escape actions)
-    assert len(trains) == 18 * 2 == len({j.key for j in trains})
+    # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 2 (conf: perfect
+    # lines and rho 10; fig8's tabular source is one of them unless the reading trains it at
+    # another noise) + 2 (transfer-init in loop: from scratch and initialised; its source is
+    # fig8's) + 1 (fig8-escape: tabular with escape actions)
+    per_seed = 16 + len({None, 10, source_rho})
+    assert len(trains) == per_seed * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
     assert len(evals) == evals_per_seed(FULL) * 2
     assert all(d in {j.key for j in trains} for j in every for d in j.depends)

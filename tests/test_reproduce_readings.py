@@ -13,7 +13,7 @@ import rlpr.readings
 from app.cli import main
 from rlpr.experiments import FULL, QUICK, jobs_for, plans
 from rlpr.experiments.configs import RunConfig, SimSettings
-from rlpr.readings import FIRST_GUESS, READINGS, Reading
+from rlpr.readings import DEFAULT_READING, FIRST_GUESS, READINGS, Reading, get_reading
 from sim.config import SimConfig
 
 OTHER = "test-turn20"  # a second reading for the tests: 20 degree turns, Fig. 8 source at rho 10
@@ -30,13 +30,14 @@ def test_a_run_config_holds_the_reading_and_only_the_experiments_settings() -> N
     run = plans(FULL)["fig5"].get("rho = 10").run
     dump = run.model_dump()
     assert set(dump) == {"world", "reading", "train", "checkpoints", "conf_every"}
-    assert dump["reading"] == FIRST_GUESS.model_dump(mode="json")
+    default = get_reading(DEFAULT_READING)  # plans() without a reading: the default's
+    assert dump["reading"] == default.model_dump(mode="json")
     assert set(dump["train"]) == {"episodes", "test_every", "variant", "sim", "learn"}
     assert set(dump["train"]["sim"]) == set(SimSettings.model_fields)
     assert dump["train"]["learn"] == {"grlpr": True}
     full = run.train_config(seed=3)
-    assert (full.seed, full.sim.rho, full.near_depth) == (3, 10, FIRST_GUESS.near_depth)
-    assert full.sim == FIRST_GUESS.sim(rho=10)
+    assert (full.seed, full.sim.rho, full.near_depth) == (3, 10, default.near_depth)
+    assert full.sim == default.sim(rho=10)
     # a partial reading is completed, an invalid one refused
     assert RunConfig.model_validate({**dump, "reading": {}}).reading == dump["reading"]
     with pytest.raises(ValueError, match="turn_angle_deg"):
@@ -65,7 +66,7 @@ def test_keys_do_not_change_when_a_sim_field_with_a_default_is_added(
 
 def test_two_readings_give_distinct_keys_and_share_runs_only_within_one(
         other_reading: Reading) -> None:
-    ours, theirs = plans(QUICK), plans(QUICK, OTHER)
+    ours, theirs = plans(QUICK, "first-guess"), plans(QUICK, OTHER)
     keys = {name: {j.key for j in jobs_for([ours[name]], QUICK, [0])} for name in ours}
     other = {name: {j.key for j in jobs_for([theirs[name]], QUICK, [0])} for name in theirs}
     assert all(keys.values()) and all(other.values())
@@ -90,7 +91,7 @@ def test_unknown_reading_is_a_one_line_error(tmp_path: Path,
                  "--reading", "nope"]) == 2
     err = capsys.readouterr().err
     assert err == ("rlpr-lab: error: --reading: unknown reading 'nope': expected one of "
-                   "first-guess\n")
+                   f"{', '.join(READINGS)}\n")
     assert not (tmp_path / "x").exists()
     with pytest.raises(SystemExit):
         main(["reproduce", "--help"])

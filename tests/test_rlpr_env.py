@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 from rlpr.env import ENV_ID, RLPRLabEnv
 from rlpr.kernels import rlpr_code
-from rlpr.regions import num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, num_bits
 from sim.config import SimConfig
 from sim.loading import WORLDS_DIR, list_worlds
 
@@ -67,7 +67,8 @@ def test_psi_r_is_the_rlpr_code_of_the_detected_lines(variant: str) -> None:
     actions = np.random.default_rng(1).integers(0, 3, 150)
     seen = set()
     for action in actions:
-        code = int(rlpr_code(raw["lines"], raw["num_lines"], variant == "split", 0.25, 0.5))
+        code = int(rlpr_code(raw["lines"], raw["num_lines"], variant == "split", 0.25,
+                             DEFAULT_NEAR_DEPTH))
         assert info["psi_r"] == code
         assert obs["psi_r"].tolist() == [code >> k & 1 for k in range(num_bits(variant))]
         np.testing.assert_array_equal(obs["landmarks"], raw["landmarks"])

@@ -84,7 +84,8 @@ def test_per_line_count_ignores_the_length() -> None:
 def test_the_first_guess_hole_stream_is_unchanged() -> None:
     """Proportional independent holes draw (k, rounding, centres) as they always did."""
     walls = np.array([[0.0, 0.0, 5.0, 0.0]])
-    params = SimConfig(rho=10).kernel_params()
+    params = SimConfig(rho=10, hole_placement="independent",
+                       hole_count="proportional").kernel_params()
     holes, count = np.zeros((1, 30, 2)), np.zeros(1, np.int64)
     rng = np.random.default_rng(7)
     draw_holes(rng, walls, np.zeros(1, np.int64), 1, params, holes, count)
@@ -146,7 +147,7 @@ def test_merged_detection_sees_a_cut_wall_as_one_piece() -> None:
     pose = np.array([0.0, 0.0, np.pi / 2])
     found = {}
     for merge in (False, True):
-        params = SimConfig(merge_collinear=merge).kernel_params()
+        params = SimConfig(merge_collinear=merge, line_range=4.0).kernel_params()  # sees all
         buf = make_buffers(arrays, params)
         found[merge] = observe(pose, arrays.walls, arrays.landmarks, params,
                                np.random.default_rng(0), buf)

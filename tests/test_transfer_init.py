@@ -35,11 +35,12 @@ def _series(scale: Scale, label: str) -> Series:
 
 def test_plan_has_the_two_conditions_and_the_dependency() -> None:
     plan = plans(FULL)["transfer-init"]
-    conf = plans(FULL)["conf"]
+    fig8 = plans(FULL)["fig8"]
+    tabular = next(s for s in fig8.series if s.label == "tabular")  # fig8's Eq. (5) source
     jobs = {j.key: j for j in jobs_for([plan], FULL, [0, 1])}
     assert len(jobs) == 3 * 2  # source, from scratch, initialised; per seed
     for seed in (0, 1):
-        source = series_key(conf, conf.series[0], seed)  # conf's perfect-lines run
+        source = series_key(fig8, tabular, seed)
         assert series_key(plan, _series(FULL, TRANSFER_SOURCE), seed) == source
         scratch = jobs[series_key(plan, _series(FULL, SCRATCH), seed)]
         init = jobs[series_key(plan, _series(FULL, INITIALISED), seed)]
