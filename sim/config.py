@@ -1,8 +1,11 @@
 """Every parameter of the simulator in one typed, documented config.
 
 Defaults follow ``shared/notes/rlpr-from-the-paper.md``. Where the paper is silent the value
-is *our* choice; each such field says so with ``[choice]`` in its description. Units are
-metres, radians and simulation steps throughout.
+is *our* choice; each such field says so with ``[choice]`` in its description: with its range
+and the value the calibration study put it at (``docs/results/calibration/``; the default is
+the study's reading ``calibrated``, ``rlpr/readings.py``) where the study varied it, or
+"not calibrated" and why where it did not. Units are metres, radians and simulation steps
+throughout.
 """
 
 from __future__ import annotations
@@ -41,16 +44,16 @@ class SimConfig(BaseModel):
     turn_noise: float = Field(0.05, ge=0, le=1, description="[choice] Std of the heading change, as a fraction of the nominal turn.")
     heading_noise: float = Field(math.radians(1.0), ge=0, le=0.5, description="[choice] Std of an extra heading error added to every action, rad.")
     escape_actions: bool = Field(False, description="[paper, Sect. 5.3] Add 'spin' (turn on the spot) and 'back up' actions.")
-    spin_angle: float = Field(math.radians(30), gt=0, le=math.pi, description="[choice] Heading change of the spin escape action (to the left), rad.")
-    back_up_step: float = Field(0.1, gt=0, le=1, description="[choice] Distance of the back-up escape action, m.")
+    spin_angle: float = Field(math.radians(30), gt=0, le=math.pi, description="[choice, not calibrated: the escape actions are off in the paper's experiments and in the study] Heading change of the spin escape action (to the left), rad.")
+    back_up_step: float = Field(0.1, gt=0, le=1, description="[choice, not calibrated: the escape actions are off in the paper's experiments and in the study] Distance of the back-up escape action, m.")
 
     # --- rewards and episode end -------------------------------------------------------
-    reward_goal: float = Field(1.0, description="[choice] Reward for reaching the goal region (the paper: positive).")
+    reward_goal: float = Field(1.0, description="[choice, not calibrated: fixed at +1; the study varies reward_collision, and only their ratio matters to Q-learning from zero] Reward for reaching the goal region (the paper: positive).")
     reward_collision: float = Field(-1.0, description="[choice] Reward for touching a wall (the paper: negative).")
-    reward_step: float = Field(0.0, description="[choice] Reward of every other step.")
-    reward_spin: float = Field(-0.05, description="[choice] Reward of the spin escape action.")
-    reward_back_up: float = Field(-0.05, description="[choice] Reward of the back-up escape action.")
-    start_clearance: float = Field(0.1, ge=0, le=5, description="[choice] Random starts keep at least robot_radius + this from every wall, m.")
+    reward_step: float = Field(0.0, description="[choice, not calibrated: the paper names only the goal's and a collision's reward] Reward of every other step.")
+    reward_spin: float = Field(-0.05, description="[choice, not calibrated: the escape actions are off in the paper's experiments and in the study] Reward of the spin escape action.")
+    reward_back_up: float = Field(-0.05, description="[choice, not calibrated: the escape actions are off in the paper's experiments and in the study] Reward of the back-up escape action.")
+    start_clearance: float = Field(0.1, ge=0, le=5, description="[choice, not calibrated: where episodes start, not how the robot or its sensors work] Random starts keep at least robot_radius + this from every wall, m.")
     step_limit: int = Field(400, ge=1, le=100_000, description="[choice] Steps after which an episode is truncated.")
 
     # --- landmark scans ----------------------------------------------------------------
