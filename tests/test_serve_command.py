@@ -24,7 +24,10 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
     env = {**os.environ, "XDG_DATA_HOME": str(tmp_path)}
     process = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "serve", "--no-browser", "--port", str(port)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+        # Ctrl+C as at a terminal, whatever this process inherited (an ignored SIGINT is
+        # inherited through exec, and Python then installs no KeyboardInterrupt handler)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert process.stdout is not None
         line = process.stdout.readline()  # blocks until the server says where it is
@@ -43,6 +46,6 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
     finally:
         process.send_signal(signal.SIGINT)
         code = process.wait(timeout=30)
-    assert code == 130  # interrupted, cleanly: no traceback
-    rest = process.stdout.read() if process.stdout else ""
+    rest = process.stdout.read() if process.stdout is not None else ""
+    assert code == 130, rest  # interrupted, cleanly: no traceback
     assert "Traceback" not in rest
