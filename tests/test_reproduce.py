@@ -108,11 +108,12 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(["reproduce", "all", "--quick", "--seeds", "1", "--out", str(out),
                  "--workers", "1", "--quiet"]) == 0
     report = (out / "REPORT.md").read_text()
-    assert "| experiment | claim | paper | ours: first-guess | criterion | status |" in report
+    header = f"| experiment | claim | paper | ours: {DEFAULT_READING} | criterion | status |"
+    assert header in report
     rows = [line for line in report.splitlines() if line.startswith("| ")][1:]
     for name in EXPERIMENTS:
         assert any(row.startswith(f"| {name} |") for row in rows), name
-        assert (out / "first-guess" / name / f"{name}-runs.csv").is_file()
+        assert (out / DEFAULT_READING / name / f"{name}-runs.csv").is_file()
     assert all(row.rstrip(" |").rsplit("| ", 1)[1] in ("matches", "differs", "info")
                for row in rows)
     assert "## Differences and their causes" in report
@@ -126,12 +127,12 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
                  "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf",
                  "transfer-init/transfer-init-curves"):
         for suffix in (".png", ".svg"):
-            path = out / "first-guess" / f"{stem}{suffix}"
+            path = out / DEFAULT_READING / f"{stem}{suffix}"
             assert path.is_file() and path.stat().st_size > 1000, path
-    assert len(list(out.glob("first-guess/fig7/fig7-trajectories-*.png"))) == 2
-    assert len(list(out.glob("first-guess/fig8/fig8-trajectories-*.png"))) == 4
-    assert len(list(out.glob("first-guess/eq5-office/eq5-office-trajectories-*.png"))) == 1
-    assert len(list(out.glob("first-guess/fig8-escape/fig8-escape-trajectories-*.png"))) == 2
+    assert len(list(out.glob(f"{DEFAULT_READING}/fig7/fig7-trajectories-*.png"))) == 2
+    assert len(list(out.glob(f"{DEFAULT_READING}/fig8/fig8-trajectories-*.png"))) == 4
+    assert len(list(out.glob(f"{DEFAULT_READING}/eq5-office/eq5-office-trajectories-*.png"))) == 1
+    assert len(list(out.glob(f"{DEFAULT_READING}/fig8-escape/fig8-escape-trajectories-*.png"))) == 2
     runs = sorted((out / "runs").iterdir())
     assert len(runs) == 18
     for run in runs:

@@ -19,6 +19,7 @@ from rlpr.experiments.sweep import job_dir, job_key
 from rlpr.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURCE
 from rlpr.policy import Policy, load_policy
 from rlpr.qtable import find_or_insert
+from rlpr.readings import DEFAULT_READING
 from rlpr.runs import read_curves
 from rlpr.training import new_state
 from rlpr.transfer import load_transferred, vote_transfer
@@ -145,7 +146,7 @@ def test_reproduce_transfer_init_quick(tmp_path: Path,
                  "--workers", "1", "--quiet"]) == 0
     assert capsys.readouterr().out.startswith("3 job(s) run, 0 reused")
     for suffix in (".png", ".svg"):
-        path = out / "first-guess" / "transfer-init" / f"transfer-init-curves{suffix}"
+        path = out / DEFAULT_READING / "transfer-init" / f"transfer-init-curves{suffix}"
         assert path.is_file() and path.stat().st_size > 1000, path
     report = (out / "REPORT.md").read_text()
     rows = [line for line in report.splitlines() if line.startswith("| transfer-init |")]
@@ -156,7 +157,7 @@ def test_reproduce_transfer_init_quick(tmp_path: Path,
     assert "a good general navigation behaviour from scratch" in claim
     assert claim.endswith("| matches |") or claim.endswith("| differs |")
     assert "600 goal-directed episodes in `loop`" in report
-    with open(out / "first-guess" / "transfer-init" / "transfer-init.csv", newline="") as f:
+    with open(out / DEFAULT_READING / "transfer-init" / "transfer-init.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert [r["condition"] for r in table] == [SCRATCH, INITIALISED]
     assert table[1]["init_from"] and not table[0]["init_from"]
