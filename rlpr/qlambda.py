@@ -37,7 +37,7 @@ class LearnConfig(BaseModel):
     gamma: float = Field(0.98, ge=0, le=1, description="[paper] Discount factor.")
     lam: float = Field(0.9, ge=0, le=1, description="[paper] Trace decay lambda.")
     grlpr: bool = Field(False, description="[paper] GRLPR: generalise over the landmark part with a tile holding the whole landmark space.")
-    grlpr_step: Literal["split", "each"] = Field("split", description="[choice] How GRLPR's two tilings share alpha (the paper: 'tile coding' and alpha = 0.05): each steps by alpha / 2 ('split', so Q moves by alpha delta e as in the tabular case) or each by alpha ('each').")
+    grlpr_step: Literal["split", "each"] = Field("split", description="[choice; range split, each; calibrated 'split', first guess 'split'] How GRLPR's two tilings share alpha (the paper: 'tile coding' and alpha = 0.05): each steps by alpha / 2 ('split', so Q moves by alpha delta e as in the tabular case) or each by alpha ('each').")
     accumulating: bool = Field(False, description="Accumulating instead of replacing traces.")
     trace_cutoff: float = Field(1e-3, ge=0, lt=1, description="[choice, not calibrated: an implementation bound, far below the traces that matter (lambda gamma = 0.88 per step)] Traces below this are dropped (sparse traces).")
     max_traces: int = Field(512, ge=8, le=65536, description="[choice, not calibrated: an implementation bound, see trace_cutoff] Capacity of each trace list; beyond it the weakest entry is dropped.")

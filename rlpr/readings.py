@@ -8,6 +8,8 @@ A :class:`Reading` is one complete choice of all of those, each kept inside the 
 paper's words allow (the field bounds; ``docs/results/calibration/PROTOCOL.md`` gives the
 reason for every range). :data:`READINGS` holds the named ones:
 
+- ``calibrated`` (the default): the reading the calibration study chose by the rules of
+  ``docs/results/calibration/PROTOCOL.md`` (``rlpr-lab reproduce calibration``);
 - ``first-guess``: the values chosen once, by guess, when the simulator was first written.
 
 The default reading is :data:`DEFAULT_READING`; its values are the defaults of
@@ -70,7 +72,7 @@ class Reading(BaseModel):
     step_limit: int = Field(_sim("step_limit"), ge=200, le=1000, description="[choice] Steps after which an episode ends ('a certain number of actions').")
     reward_collision: float = Field(_sim("reward_collision"), ge=-5, le=-0.25, description="[choice] Reward for touching a wall; the goal's is +1 (only the ratio matters).")
     grlpr_step: Literal["split", "each"] = Field("split", description="[choice] GRLPR's two tilings step by alpha / 2 each, or by alpha each.")
-    transfer_source_rho: int | None = Field(None, ge=0, le=20, description="[choice] Line noise the tabular source of the Eq. (5) transfer (Fig. 8) is trained with; None: perfect lines.")
+    transfer_source_rho: int | None = Field(10, ge=0, le=20, description="[choice] Line noise the tabular source of the Eq. (5) transfer (Fig. 8) is trained with; None: perfect lines.")
 
     # --- the configs this reading gives ---------------------------------------------------
 
@@ -111,8 +113,18 @@ FIRST_GUESS = Reading(
 )
 """The values chosen once, by guess, when the simulator was first written."""
 
-READINGS: dict[str, Reading] = {"first-guess": FIRST_GUESS}
-DEFAULT_READING = "first-guess"
+CALIBRATED = Reading(
+    forward_step=0.221, turn_angle_deg=19.66, turn_forward=0.062, distance_noise=0.057,
+    turn_noise=0.053, heading_noise_deg=1.61, near_depth=0.7, line_range=3.31,
+    landmark_range=4.5, ray_fan="front", endpoint_jitter=0.022, hole_placement="separate",
+    hole_count="proportional", merge_collinear=True, noise_redraw="episode", step_limit=704,
+    reward_collision=-1.34, grlpr_step="split", transfer_source_rho=10,
+)
+"""The reading the calibration study chose by its protocol (``random-05`` of the study;
+docs/results/calibration/README.md): the default."""
+
+READINGS: dict[str, Reading] = {"calibrated": CALIBRATED, "first-guess": FIRST_GUESS}
+DEFAULT_READING = "calibrated"
 """The reading the configs' defaults are (a test checks that they agree)."""
 
 

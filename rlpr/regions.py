@@ -65,9 +65,9 @@ DESCRIPTIONS = {
 }  # fmt: skip
 
 
-DEFAULT_NEAR_DEPTH = 0.5
-"""[choice] How far R9..R13 reach beyond the robot's box by default, m (the default reading's;
-``rlpr/readings.py``)."""
+DEFAULT_NEAR_DEPTH = 0.7
+"""[choice; range 0.25-0.75 m; calibrated 0.7, first guess 0.5] How far R9..R13 reach beyond
+the robot's box by default, m (the default reading's; ``rlpr/readings.py``)."""
 
 
 class RegionConfig(BaseModel):

@@ -36,7 +36,7 @@ class TrainConfig(BaseModel):
     test_every: int = Field(100, ge=1, description="[paper] Training episodes between test blocks.")
     seed: int = Field(0, ge=0, description="Seed of every Generator of the run.")
     variant: Variant = Field("eq1", description="[paper] RLPR variant: Eq. (1) or the split regions of Fig. 2(c).")
-    near_depth: float = Field(DEFAULT_NEAR_DEPTH, gt=0, le=5, description="[choice] Depth of the near regions R9..R13 beyond the robot's box, m.")
+    near_depth: float = Field(DEFAULT_NEAR_DEPTH, gt=0, le=5, description="[choice; range 0.25-0.75 m; calibrated 0.7, first guess 0.5] Depth of the near regions R9..R13 beyond the robot's box, m.")
     sim: SimConfig = Field(default_factory=SimConfig)
     learn: LearnConfig = Field(default_factory=LearnConfig)
 
