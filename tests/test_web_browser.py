@@ -11,6 +11,7 @@ from typing import Any
 
 import httpx
 import pytest
+from browser_support import open_viewer as support_open_viewer
 from browser_support import wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
@@ -46,15 +47,8 @@ def slider_input(viewer: FrameLocator, label: str) -> Any:
 
 
 def open_viewer(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator]:
-    page = browser.new_page()
-    page.goto(live.url)
+    page, viewer = support_open_viewer(browser, live)
     expect(page.locator("header h1")).to_have_text("RLPR Lab")
-    viewer = page.frame_locator("#viewer")
-    expect(viewer.get_by_role("button", name="Step")).to_be_visible(timeout=CONNECT_TIMEOUT_MS)
-    notice = viewer.locator(".mantine-Notification-root", has_text="Software WebGL")
-    if notice.count():  # SwiftShader's notice covers the top-left corner of the scene
-        notice.locator("button").click()
-        expect(notice).to_have_count(0)
     return page, viewer
 
 
