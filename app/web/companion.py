@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.web.nodes import set_pose, set_props
 from app.web.readings import learn_under, sim_under
 from app.web.scene import line_colour, robot_wxyz, trail_segments
 from app.web.session import Frame
@@ -168,11 +169,10 @@ class Companion:
         if agent is None or self._frame is None or self._trail_node is None:
             return
         x, y, theta = (float(v) for v in agent.sim.pose)
-        self._frame.position = (x, y, 0.0)
-        self._frame.wxyz = robot_wxyz(theta)
+        set_pose(self._frame, (x, y, 0.0), robot_wxyz(theta))
         segments = trail_segments(np.asarray(self._trail), 0.02)
         if len(segments):
-            self._trail_node.points = segments
+            set_props(self._trail_node, points=segments)
         self._trail_node.visible = bool(len(segments))
         text = (f"**Two robots in {frame.world.name}** · dark (the session's policy, "
                 f"{frame.state.policy}): {self._main.text()} · **orange** ({self._name}, "

@@ -20,6 +20,7 @@ from typing import Literal
 import numpy as np
 import viser
 
+from app.web.nodes import set_props
 from app.web.qmap import QMap
 from app.web.scene import dashes, landmark_colour, line_colour, polygon_mesh, segments_3d
 from rlpr.regions import NEAR, RegionConfig, Variant, boundary_segments, regions, tau_prime_pairs
@@ -77,13 +78,13 @@ class PerceptionView:
             return
         self.drawn_pieces = len(obs.lines_world)
         if len(obs.lines_world):
-            self._pieces.points = segments_3d(obs.lines_world, _LINES_Z)
+            set_props(self._pieces, points=segments_3d(obs.lines_world, _LINES_Z))
         self._pieces.visible = bool(len(obs.lines_world))
         lap("pieces")
         rows, colours = ray_segments(np.asarray(pose[:2], float), obs)
         linear = np.array([line_colour((int(r), int(g), int(b))) for r, g, b in colours], np.uint8)
-        self._rays.points = segments_3d(rows, _RAYS_Z)
-        self._rays.colors = np.repeat(linear[:, None, :], 2, axis=1)  # viser skips equal ones
+        set_props(self._rays, points=segments_3d(rows, _RAYS_Z),
+                  colors=np.repeat(linear[:, None, :], 2, axis=1))
         if not self._rays.visible:
             self._rays.visible = True
         lap("rays")
@@ -180,12 +181,11 @@ class RegionsView:
                 colour, opacity = (NEAR_ON if near else RING_ON) if name in lit else (
                     NEAR_OFF if near else RING_OFF)
                 if self._lit is None or (name in lit) != (name in self._lit):
-                    mesh.color = colour
-                    mesh.opacity = opacity
+                    set_props(mesh, color=colour, opacity=opacity)
             self._lit = lit
         if edges != self._edges_on:
             if edges and self.visible:
-                self._edge_lit.points = segments_3d(self._edges[edges], _EDGE_Z + 0.002)
+                set_props(self._edge_lit, points=segments_3d(self._edges[edges], _EDGE_Z + 0.002))
             self._edge_lit.visible = bool(edges) and self.visible
             self._edges_on = edges
         self._shown = (variant, rlpr)
@@ -272,6 +272,5 @@ class TraceView:
             self._cloud.visible = False
             return
         points = np.column_stack([heat[:, :2], np.full(len(heat), _HEAT_Z)]).astype(np.float32)
-        self._cloud.points = points
-        self._cloud.colors = heat_colours(heat[:, 2])
+        set_props(self._cloud, points=points, colors=heat_colours(heat[:, 2]))
         self._cloud.visible = True

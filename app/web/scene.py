@@ -15,6 +15,7 @@ import numpy as np
 import shapely
 import viser
 
+from app.web.nodes import set_pose, set_props
 from app.web.worlds import WorldView
 
 CAMERA_FOV = math.radians(30.0)
@@ -199,8 +200,7 @@ class WorldScene:
         self.show_trail(trail)
 
     def show_robot(self, pose: RobotPose) -> None:
-        self.robot.position = (pose.x, pose.y, 0.0)
-        self.robot.wxyz = robot_wxyz(pose.theta)
+        set_pose(self.robot, (pose.x, pose.y, 0.0), robot_wxyz(pose.theta))
 
     def show_trail(self, trail: np.ndarray, start: int = 0, episode: int | None = None) -> None:
         """``trail`` (k, 2) is the episode's path so far, from its point ``start`` on."""
@@ -235,7 +235,7 @@ class TrailView:
 
 def _set_segments(node: viser.LineSegmentsHandle, segments: np.ndarray) -> None:
     if len(segments):
-        node.points = segments
+        set_props(node, points=segments)
     if node.visible != bool(len(segments)):
         node.visible = bool(len(segments))
 
