@@ -243,6 +243,7 @@ class Session:
         dirty = True
         while True:
             now = time.monotonic()
+            answered = False  # a command was applied in this pass
             try:
                 item = self._queue.get(timeout=self._wait_time(now, next_frame, dirty))
             except queue.Empty:
@@ -250,13 +251,17 @@ class Session:
             else:
                 if item is None:
                     break
-                if self._apply(*item):
+                answered = self._apply(*item)
+                if answered:
                     dirty = self._commanded = True
-            if self._playing:
+            # What a person did is drawn at once, not in the next frame slot (up to a frame
+            # interval later) and not after a flat-out burst of steps: the slider latency.
+            at_once = answered and self._queue.empty()
+            if self._playing and not at_once:
                 dirty |= self._play(next_frame)
             now = time.monotonic()
-            if dirty and now >= next_frame and self._queue.empty():
-                started = self._emit_frame(due=max(next_frame, now))
+            if dirty and (at_once or now >= next_frame) and self._queue.empty():
+                started = self._emit_frame(due=now if at_once else max(next_frame, now))
                 next_frame, dirty = started + self._clock.interval, False
         self._cancel_pending()
 
