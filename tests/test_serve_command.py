@@ -12,6 +12,8 @@ from pathlib import Path
 
 import httpx
 
+from app.commands.serve import auto_workers
+
 
 def _free_port() -> int:
     with socket.socket() as s:
@@ -41,6 +43,8 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
                 assert time.monotonic() < deadline, "the server never answered"
                 time.sleep(0.2)
         assert health.status_code == 200 and health.json()["world"] == "office"
+        # a class gets every core by default (--workers auto)
+        assert health.json()["workers"] == auto_workers(shared=False)
         page = httpx.get(f"http://127.0.0.1:{port}/", timeout=5)
         assert page.status_code == 200 and "RLPR Lab" in page.text
     finally:

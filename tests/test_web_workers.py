@@ -4,6 +4,7 @@ port, REST across them, one data folder locked across processes."""
 from __future__ import annotations
 
 import asyncio
+import os
 import subprocess
 import sys
 import time
@@ -138,6 +139,27 @@ def test_a_save_in_another_process_waits_for_the_folder_lock(tmp_path: Path) -> 
 def test_bad_worker_counts_are_user_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["serve", "--workers", "0", "--no-browser"]) == 2
     assert "--workers: expected 1..64, got 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as usage:  # argparse: usage and exit code 2
+        main(["serve", "--workers", "many", "--no-browser"])
+    assert usage.value.code == 2
+    assert "expected a number or 'auto', got 'many'" in capsys.readouterr().err
+
+
+def test_workers_default_to_one_per_core(monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """``rlpr-lab serve`` uses every core for a class by default (``--workers auto``), at
+    most MAX_AUTO_WORKERS; one core, or shared mode, is one process."""
+    from app.cli import build_parser
+    from app.commands.serve import MAX_AUTO_WORKERS, auto_workers
+
+    assert build_parser().parse_args(["serve"]).workers == "auto"
+    with pytest.raises(SystemExit):
+        main(["serve", "--help"])
+    assert "(default: auto, one per core" in " ".join(capsys.readouterr().out.split())
+    for cores, expected in ((1, 1), (2, 2), (64, MAX_AUTO_WORKERS)):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda _pid, n=cores: set(range(n)))
+        assert auto_workers(shared=False) == expected
+        assert auto_workers(shared=True) == 1
 
 
 @pytest.mark.parametrize("reading", reading_names())

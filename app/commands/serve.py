@@ -39,15 +39,38 @@ def register(subparsers: Any) -> None:
         "loopback address")
     add("--shared", action="store_true", help="one presenter session shown to every tab "
         "(always in one process: --workers does not apply)")
-    add("--workers", type=int, default=1, metavar="N",
+    add("--workers", type=workers_arg, default="auto", metavar="N",
         help="spread the tabs' sessions over N processes behind the one port, each tab on "
-        "one process for its lifetime (default: 1, one process; for a class, the number of "
-        "cores)")
+        "one process for its lifetime; 1 = everything in one process (default: auto, one "
+        f"per core, at most {MAX_AUTO_WORKERS}; 1 on one core and with --shared)")
     add_reading_argument(parser, "the reading new sessions simulate and learn under "
                          "(default: the default reading; the panel's Reading dropdown switches "
                          "a session to another)")
     add("--no-browser", action="store_true", help="do not open a browser")
     parser.set_defaults(run=run)
+
+
+MAX_AUTO_WORKERS = 8
+"""``--workers auto`` uses one process per core up to this many (each is ~200 MB)."""
+
+
+def workers_arg(text: str) -> int | str:
+    """``--workers``: ``auto`` or a whole number (checked against 1..64 in :func:`run`)."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number or 'auto', got {text!r}") from None
+
+
+def auto_workers(shared: bool) -> int:
+    """What ``--workers auto`` means here: one per core this process may use (at most
+    :data:`MAX_AUTO_WORKERS`), and 1 in shared mode, which always runs in one process."""
+    if shared:
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(MAX_AUTO_WORKERS, cores or 1))
 
 
 def has_display() -> bool:
@@ -83,6 +106,7 @@ def url_for(host: str, port: int) -> str:
 def run(args: argparse.Namespace) -> int:
     from app.api import is_loopback
     from app.web import WebSettings, create_app
+    from app.web.main import server_config, tune_interpreter
 
     if args.data_dir is not None:
         args.data_dir.mkdir(parents=True, exist_ok=True)
@@ -91,6 +115,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--token: expected 1 to 256 ASCII characters")
     if token is None and not is_loopback(args.host):
         token = secrets.token_urlsafe(16)
+    automatic = args.workers == "auto"
+    if automatic:
+        args.workers = auto_workers(args.shared)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
     from rlpr.readings import DEFAULT_READING
@@ -106,8 +133,9 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:  # sim.loading.WorldError is one
         raise UserError(f"--world {args.world}: {error}") from None
     sock = bind(args.host, args.port)
+    tune_interpreter()
     url = url_for(args.host, sock.getsockname()[1])
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+    server = uvicorn.Server(server_config(app))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
     print(f"new sessions start under reading {settings.reading}", flush=True)
     if token is not None:
@@ -116,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
               flush=True)
     if settings.workers > 1:
         print("--workers does not apply: shared mode runs in one process" if settings.shared
-              else f"{settings.workers} worker processes serve the tabs", flush=True)
+              else f"{settings.workers} worker processes serve the tabs"
+              + (" (--workers auto: one per core)" if automatic else ""), flush=True)
     if settings.shared:
         print(f"shared mode: the first tab presents; presenter token: {settings.presenter_token}",
               flush=True)

@@ -116,14 +116,17 @@ def _printed_presenter_token(log: Path) -> str:
 
 
 @contextmanager
-def served(*, shared: bool = False, workers: int = 1,
+def served(*, shared: bool = False, workers: int | None = None,
            start_timeout: float = 90.0) -> Iterator[ServedApp]:
-    """``rlpr-lab serve`` on a free loopback port in a subprocess (own data folder)."""
+    """``rlpr-lab serve`` on a free loopback port in a subprocess (own data folder), with
+    ``--workers workers`` (None: the default, ``auto``)."""
     port = free_port()
     with tempfile.TemporaryDirectory() as folder:
         data, log = Path(folder) / "data", Path(folder) / "server.log"
         command = [sys.executable, "-m", "app.cli", "serve", "--no-browser", "--port", str(port),
-                   "--data-dir", str(data), "--workers", str(workers)]
+                   "--data-dir", str(data)]
+        if workers is not None:
+            command += ["--workers", str(workers)]
         if shared:
             command.append("--shared")
         with log.open("wb") as sink:

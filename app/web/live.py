@@ -14,7 +14,7 @@ import uvicorn
 from fastapi import FastAPI
 
 from app.web.context import WebContext
-from app.web.main import create_app
+from app.web.main import create_app, server_config
 from app.web.settings import WebSettings
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -47,7 +47,7 @@ def serve_in_thread(settings: WebSettings, *, start_timeout: float = 30.0) -> It
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+    server = uvicorn.Server(server_config(app))
     thread = threading.Thread(
         target=server.run, kwargs={"sockets": [sock]}, name="web-app", daemon=True
     )
