@@ -24,6 +24,8 @@ from typing import Any, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from app.web.cores import unpin_this_thread
+
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
@@ -221,6 +223,7 @@ class JobPool:
                 if not job._future.set_running_or_notify_cancel():
                     continue
                 self._running.append(job)
+            unpin_this_thread()  # a training's kernels release the GIL: let it use every core
             try:
                 job._future.set_result(job._fn(JobContext(job)))
             except JobCancelled as stopped:

@@ -10,7 +10,6 @@ import asyncio
 import contextlib
 import io
 import logging
-import sys
 import threading
 import warnings
 from collections.abc import AsyncIterator, Callable
@@ -41,24 +40,6 @@ from app.web.worlds import REPO_ROOT, WorldView, all_world_names, load_world_vie
 
 log = logging.getLogger(__name__)
 STATIC_DIR = REPO_ROOT / "static"
-
-
-SWITCH_INTERVAL = 0.001
-"""Seconds a thread may hold the GIL while another waits (Python's default: 0.005)."""
-
-
-def tune_interpreter() -> None:
-    """Settings for a process that serves tabs (``rlpr-lab serve`` and each ``--workers``
-    worker; not done on import, as it is global to the process).
-
-    A tab's session thread steps and paints in Python while viser's and uvicorn's event loops
-    wait for the GIL to send its frames and take the browser's input; at Python's default a
-    waiting loop can wait 5 ms at each of the several hops of a slider move or a frame, and
-    with many session threads they queue. At 1 ms: 40 tabs in one process 7.0 -> 9.4
-    frames/s, slider latency median 226 -> 211 ms, p95 340 -> 275 ms (one run each, same
-    machine and load; docs/web.md).
-    """
-    sys.setswitchinterval(SWITCH_INTERVAL)
 
 
 def server_config(app: FastAPI) -> uvicorn.Config:

@@ -141,9 +141,9 @@ def _handle(context: WebContext, name: str, args: tuple[Any, ...]) -> tuple[str,
 def main(argv: list[str]) -> None:
     """``python -m app.web.worker FD INDEX COUNT``: FD is this worker's end of the pipe; the
     front sends the :class:`WebSettings` first."""
-    from app.web.main import tune_interpreter
+    from app.web.cores import tune_interpreter
 
-    tune_interpreter()
+    tune_interpreter(core_index=int(argv[1]))
     conn = Connection(int(argv[0]))
     settings = conn.recv()
     run_worker(settings, int(argv[1]), int(argv[2]), conn)

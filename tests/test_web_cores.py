@@ -1,0 +1,57 @@
+"""app.web.cores: a serving process runs on one core, its trainings on all of them."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+_PROBE = r"""
+import json, os, sys, threading, time
+from app.web.cores import tune_interpreter, unpin_this_thread
+before = sorted(os.sched_getaffinity(0))
+stop = threading.Event()
+old = threading.Thread(target=stop.wait); old.start()  # a thread that exists before
+tune_interpreter(core_index=int(sys.argv[1]), pin=sys.argv[2] == "pin")
+seen = {}
+def new_thread():
+    seen["new"] = sorted(os.sched_getaffinity(0))
+    unpin_this_thread()
+    seen["unpinned"] = sorted(os.sched_getaffinity(0))
+t = threading.Thread(target=new_thread); t.start(); t.join()
+seen["old"] = sorted(os.sched_getaffinity(old.native_id))
+seen["main"] = sorted(os.sched_getaffinity(0))
+stop.set(); old.join()
+print(json.dumps({"before": before, "switch": sys.getswitchinterval(), **seen}))
+"""
+
+
+def _probe(core_index: int, pin: bool) -> dict[str, list[int] | float]:
+    out = subprocess.run([sys.executable, "-c", _PROBE, str(core_index),
+                          "pin" if pin else "free"], capture_output=True, text=True,
+                         check=True, timeout=60).stdout
+    result: dict[str, list[int] | float] = json.loads(out)
+    return result
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="pinning is only done with two cores or more")
+def test_a_serving_process_runs_on_one_core_and_its_trainings_on_all() -> None:
+    for index in (0, 1, 3):
+        seen = _probe(index, pin=True)
+        cores = seen["before"]
+        assert isinstance(cores, list)
+        one = [cores[index % len(cores)]]
+        # every thread: the main one, one that existed before, one started after
+        assert seen["main"] == one and seen["old"] == one and seen["new"] == one
+        assert seen["unpinned"] == cores  # a background training's thread
+        assert seen["switch"] == pytest.approx(0.001)
+
+
+def test_the_front_of_workers_stays_on_every_core() -> None:
+    seen = _probe(0, pin=False)
+    assert seen["main"] == seen["before"] == seen["new"] == seen["unpinned"]
+    assert seen["switch"] == pytest.approx(0.001)
