@@ -55,3 +55,27 @@ def test_the_front_of_workers_stays_on_every_core() -> None:
     seen = _probe(0, pin=False)
     assert seen["main"] == seen["before"] == seen["new"] == seen["unpinned"]
     assert seen["switch"] == pytest.approx(0.001)
+
+
+def test_serve_tunes_only_a_process_that_serves(monkeypatch: pytest.MonkeyPatch,
+                                                tmp_path: object) -> None:
+    """`rlpr-lab serve` asks for the tuning (WebSettings.tune_process), done when the app's
+    lifespan starts: a test that runs the command with uvicorn's run faked, in its own
+    process, keeps its cores and switch interval."""
+    import uvicorn
+
+    from app.cli import main
+
+    seen = {}
+
+    def fake_run(self: uvicorn.Server, sockets: object = None) -> None:
+        seen["ran"] = True
+
+    monkeypatch.setattr(uvicorn.Server, "run", fake_run)
+    affinity = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    switch = sys.getswitchinterval()
+    assert main(["serve", "--port", "0", "--no-browser", "--data-dir", str(tmp_path)]) == 0
+    assert seen["ran"]
+    assert sys.getswitchinterval() == switch
+    if affinity is not None:
+        assert os.sched_getaffinity(0) == affinity

@@ -106,7 +106,6 @@ def url_for(host: str, port: int) -> str:
 def run(args: argparse.Namespace) -> int:
     from app.api import is_loopback
     from app.web import WebSettings, create_app
-    from app.web.cores import tune_interpreter
     from app.web.main import server_config
 
     if args.data_dir is not None:
@@ -127,15 +126,13 @@ def run(args: argparse.Namespace) -> int:
     settings = WebSettings(
         world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
         shared=args.shared, api_token=token, workers=args.workers,
-        reading=args.reading or DEFAULT_READING,
+        reading=args.reading or DEFAULT_READING, tune_process=True,
     )
     try:
         app = create_app(settings)
     except ValueError as error:  # sim.loading.WorldError is one
         raise UserError(f"--world {args.world}: {error}") from None
     sock = bind(args.host, args.port)
-    # one process: pinned to one core; the front of --workers relays, its workers pin
-    tune_interpreter(pin=settings.shared or settings.workers == 1)
     url = url_for(args.host, sock.getsockname()[1])
     server = uvicorn.Server(server_config(app))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)

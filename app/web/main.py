@@ -30,6 +30,7 @@ from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
 from app.web import api
 from app.web.access import ViewerAccess
 from app.web.context import WebContext
+from app.web.cores import tune_interpreter
 from app.web.editor import attach_editor
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
@@ -131,6 +132,8 @@ def create_app(settings: WebSettings) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if settings.tune_process:  # serving now (not when a test fakes uvicorn's run)
+            tune_interpreter(pin=settings.shared or settings.workers == 1)
         if settings.workers > 1 and not settings.shared:
             context = await asyncio.to_thread(start_workers, settings, world, storage)
         else:

@@ -59,6 +59,12 @@ class WebSettings(BaseModel):
         30.0, gt=0, le=60, description="Most visual frames a session sends per second."
     )
     seed: int = Field(0, ge=0, description="Seed of the first session; later ones count up.")
+    tune_process: bool = Field(
+        False, description="When the app starts serving, tune the process for it: pin it to "
+        "one core (one process; the front of --workers stays free) and a 1 ms GIL switch "
+        "interval (app.web.cores.tune_interpreter). `rlpr-lab serve` sets it; tests and "
+        "embedding code that serve in a thread of their own process leave it off.",
+    )
     workers: int = Field(
         1, ge=1, le=64, description="Processes the tabs' sessions are spread over (each with "
         "its own viser server) behind the one public port; 1 = everything in one process. "
