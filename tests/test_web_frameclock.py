@@ -60,15 +60,6 @@ def test_an_overloaded_clock_gives_every_session_the_same_lower_rate() -> None:
     assert sum(counts) / 4.0 < 12 * 30 * 0.75
 
 
-def test_a_clock_that_has_room_again_comes_back_fast() -> None:
-    # after a burst left the rate at 3 frames/s, 4 sessions with 1 ms of painting each (room
-    # to spare) are back at the full rate within 4 s, not crawling up 6 % a step (20 s)
-    clock = FrameClock(30.0)
-    clock._rate = 3.0
-    _painters(clock, 4, 0.001, 4.0)
-    assert not clock.reduced, clock.rate
-
-
 def test_a_clock_with_room_keeps_the_full_rate() -> None:
     clock = FrameClock(30.0)
     painted = _painters(clock, 3, 0.0005, 2.0)

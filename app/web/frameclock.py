@@ -29,9 +29,7 @@ LATE = 0.3
 """Mean lateness (fraction of the interval) above which the rate goes down."""
 ON_TIME = 0.1
 """Mean lateness below which the rate goes up again."""
-IDLE = 0.03
-"""Mean lateness below which the rate climbs fast (:data:`RECOVER`)."""
-SLOWER, FASTER, RECOVER = 0.85, 1.06, 1.5
+SLOWER, FASTER = 0.85, 1.06
 WINDOW = 0.5  # s between rate decisions
 MIN_RATE = 1.0  # frames/s: never slower than this
 
@@ -105,8 +103,5 @@ class FrameClock:
             if mean > LATE:
                 self._rate = max(MIN_RATE, self._rate * SLOWER)
             elif mean < ON_TIME:
-                # creep back near the limit; climb when there is room: after a burst (40 tabs'
-                # setups) the rate would otherwise take ~10 s to come back
-                up = RECOVER if mean < IDLE else FASTER
-                self._rate = min(self.max_rate, self._rate * up)
+                self._rate = min(self.max_rate, self._rate * FASTER)
         self._window_start, self._lateness, self._painted = now, 0.0, 0
