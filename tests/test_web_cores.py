@@ -37,14 +37,13 @@ def _probe(core_index: int, pin: bool) -> dict[str, list[int] | float]:
     return result
 
 
-@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
-                    reason="pinning is only done with two cores or more")
 def test_a_serving_process_runs_on_one_core_and_its_trainings_on_all() -> None:
     for index in (0, 1, 3):
         seen = _probe(index, pin=True)
         cores = seen["before"]
         assert isinstance(cores, list)
-        one = [cores[index % len(cores)]]
+        # with one core there is nothing to choose: the process stays as it was
+        one = [cores[index % len(cores)]] if len(cores) > 1 else cores
         # every thread: the main one, one that existed before, one started after
         assert seen["main"] == one and seen["old"] == one and seen["new"] == one
         assert seen["unpinned"] == cores  # a background training's thread

@@ -67,10 +67,9 @@ def workers_arg(text: str) -> int | str:
 def auto_workers(shared: bool) -> int:
     """What ``--workers auto`` means here: one per core this process may use (at most
     :data:`MAX_AUTO_WORKERS`), and 1 in shared mode, which always runs in one process."""
-    if shared:
-        return 1
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(MAX_AUTO_WORKERS, cores or 1))
+    from app.web.cores import usable_cores
+
+    return 1 if shared else max(1, min(MAX_AUTO_WORKERS, len(usable_cores())))
 
 
 def has_display() -> bool:

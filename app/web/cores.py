@@ -14,6 +14,13 @@ ALL_CORES: frozenset[int] | None = None
 not pinned); background trainings run on all of them (:mod:`app.web.jobs`)."""
 
 
+def usable_cores() -> list[int]:
+    """The cores this process may run on (all of them where affinity is not supported)."""
+    if hasattr(os, "sched_getaffinity"):
+        return sorted(os.sched_getaffinity(0))
+    return list(range(os.cpu_count() or 1))
+
+
 def _threads_of_this_process() -> list[int]:
     try:
         return [int(tid) for tid in os.listdir("/proc/self/task")]
@@ -29,8 +36,9 @@ def tune_interpreter(core_index: int = 0, *, pin: bool = True) -> None:
     * **One core.** The threads of a serving process (the sessions' stepping and painting,
       viser's and uvicorn's event loops) are Python, one at a time under the GIL. Left free
       on two cores they run on both and hand the GIL across cores, which costs far more than
-      the work (the classic convoy): measured here, 20 tabs in one process 12.2 frames/s
-      (4.1 ms of server CPU a frame) free, 19.0 (2.5 ms) pinned; 40 tabs 1.2 against 6.4-6.6.
+      the work (the classic convoy): measured here, idle, one run each, 20 tabs in one
+      process 12.2 frames/s (4.1 ms of server CPU a frame) free, 22.1 (2.1 ms) pinned; 40
+      tabs 1.2 against 15.4 (docs/web.md).
       So the process runs on one core (``core_index``-th of those it may use, so the workers
       of ``--workers`` take different ones), every thread it has and will start. Background
       trainings spend their time in compiled kernels that release the GIL; their threads
@@ -45,7 +53,7 @@ def tune_interpreter(core_index: int = 0, *, pin: bool = True) -> None:
     sys.setswitchinterval(SWITCH_INTERVAL)
     if not pin or not hasattr(os, "sched_setaffinity"):
         return
-    cores = sorted(os.sched_getaffinity(0))
+    cores = usable_cores()
     if len(cores) < 2:
         return
     ALL_CORES = frozenset(cores)

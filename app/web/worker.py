@@ -143,9 +143,10 @@ def main(argv: list[str]) -> None:
     front sends the :class:`WebSettings` first."""
     from app.web.cores import tune_interpreter
 
-    tune_interpreter(core_index=int(argv[1]))
     conn = Connection(int(argv[0]))
     settings = conn.recv()
+    if settings.tune_process:  # as the front's settings ask (`rlpr-lab serve` does)
+        tune_interpreter(core_index=int(argv[1]))
     run_worker(settings, int(argv[1]), int(argv[2]), conn)
 
 
