@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
         "loopback address")
     add("--shared", action="store_true", help="one presenter session shown to every tab "
         "(always in one process: --workers does not apply)")
-    add("--workers", type=workers_arg, default="auto", metavar="N",
+    add("--workers", type=workers_arg, default="auto", metavar="N|auto",
         help="spread the tabs' sessions over N processes behind the one port, each tab on "
         "one process for its lifetime; 1 = everything in one process (default: auto, one "
         f"per core, at most {MAX_AUTO_WORKERS}; 1 on one core and with --shared)")
