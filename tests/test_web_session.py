@@ -117,9 +117,13 @@ def test_frames_are_throttled_while_stepping_flat_out(office: WorldView) -> None
     with lock:
         published = len(frames)
         gaps = np.diff(times)
-    # the hard bound: never above 30 Hz, over whatever time the frames really spanned
+    # The hard bound: the clock's frames never come faster than 30 Hz, over whatever time
+    # the frames really spanned. On top of them come the frames that answer the three
+    # commands (painted at once, outside the clock), and one for the publish times, which
+    # trail the frame's start by its build time (longer for the first frames, under load).
     span = float(np.sum(gaps))
-    assert published - 1 <= 30 * span + 2, (published, span)
+    commands = 3
+    assert published - 1 <= 30 * span + commands + 1, (published, span)
     # Loose lower bounds: the cores are shared with other work while the tests run.
     assert published >= 5, published  # the clients do get a stream of frames
     assert state.total_steps > 5 * published, (state.total_steps, published)  # not frame-bound
