@@ -16,9 +16,8 @@ from rlpr.episodes import ReprParams
 from rlpr.kernels import rlpr_code
 from rlpr.qlambda import (
     LearnConfig,
+    choose,
     clear_traces,
-    epsilon_greedy,
-    greedy,
     learn_step,
     new_traces,
     q_values,
@@ -103,9 +102,7 @@ class LiveAgent:
         return fine, coarse
 
     def _choose(self, q: np.ndarray) -> int:
-        if self.learning:
-            return int(epsilon_greedy(q, self.learn.epsilon, self.sim.rng))
-        return int(greedy(q, self.sim.rng))
+        return choose(q, self.learn.epsilon if self.learning else None, self.sim.rng)
 
     # --- stepping -------------------------------------------------------------------------
     def start_episode(self, pose: tuple[float, float, float] | None = None) -> None:
@@ -127,7 +124,7 @@ class LiveAgent:
             # learning was switched on in an observation test mode never stored
             self._row = self._row_of_key()
         lp = self.learn.kernel_params()
-        landmarks = tuple(int(v) for v in self._key[:-1])
+        landmarks = tuple(self._key[:-1].tolist())
         code, row, action = self._code, self._row, self._action
         fine, coarse = self.current_q()
         q_now = fine + coarse

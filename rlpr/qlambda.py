@@ -123,6 +123,18 @@ def epsilon_greedy(q: np.ndarray, epsilon: float, rng: np.random.Generator) -> i
     return greedy(q, rng)
 
 
+def choose(q: np.ndarray, epsilon: float | None, rng: np.random.Generator) -> int:
+    """:func:`epsilon_greedy` (:func:`greedy` when ``epsilon`` is None) for a caller in
+    Python, one step at a time: the same draws from ``rng`` and the same action, without
+    numba's ~50 µs of handling a ``Generator`` argument on every call."""
+    values = q.tolist()
+    if epsilon is not None and rng.random() < epsilon:
+        return int(rng.integers(0, len(values)))
+    best = max(values)
+    ties = [a for a, value in enumerate(values) if value == best]
+    return ties[0] if len(ties) == 1 else ties[int(rng.integers(0, len(ties)))]
+
+
 @njit(cache=True)
 def is_greedy(q: np.ndarray, action: int) -> bool:
     return q[action] >= q.max()

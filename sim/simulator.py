@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.arrays import WorldArrays, world_arrays
-from sim.config import RUNNING, TIMEOUT, SimConfig, SimParams
+from sim.config import RUNNING, SimConfig, SimParams
 from sim.kernels.noise import max_holes_per_wall
 from sim.kernels.robot import clearance, random_start
 from sim.kernels.sensing import (
     SensorBuffers,
-    advance,
+    advance_and_observe,
     draw_episode_holes,
     make_buffers,
     observe,
@@ -105,14 +105,16 @@ class Simulator:
             raise RuntimeError("the episode has ended: call reset() first")
         if not 0 <= action < self.config.num_actions:
             raise ValueError(f"action must be in 0..{self.config.num_actions - 1}, got {action}")
-        reward, status = advance(self.pose, action, self.steps, self.arrays.walls,
-                                 self.arrays.goal, self._params, self.rng)
+        a = self.arrays
+        # like the training loop: no observation after a terminal step (goal, collision), so
+        # the random stream stays the same as there; the last observation stays shown
+        reward, status, num_lines = advance_and_observe(
+            self.pose, action, self.steps, a.walls, a.goal, a.landmarks, self._params,
+            self.rng, self.buffers)
         self.steps += 1
         self.status = int(status)
-        if self.status in (RUNNING, TIMEOUT):
-            # like the training loop: no observation after a terminal step (goal, collision),
-            # so the random stream stays the same as there; the last observation stays shown
-            self._sense()
+        if num_lines >= 0:
+            self.num_lines = int(num_lines)
         return StepResult(float(reward), self.status)
 
     def _sense(self) -> None:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rlpr.live import LiveAgent
-from rlpr.qlambda import LearnConfig
+from rlpr.qlambda import LearnConfig, choose, epsilon_greedy, greedy
 from rlpr.training import TrainConfig, _Runner, new_state
 from sim.config import COLLISION, GOAL, RUNNING, SimConfig
 from sim.loading import load_world
@@ -35,6 +37,24 @@ def test_live_agent_matches_the_compiled_loop(grlpr: bool, variant: str, rho: in
     np.testing.assert_array_equal(agent.table.values[:n], state.table.values[:n])
     np.testing.assert_array_equal(agent.table.coarse, state.table.coarse)
     assert live_status == list(compiled_status)
+
+
+@settings(max_examples=200, deadline=None)
+@given(q=st.lists(st.sampled_from([-1.0, -0.5, 0.0, 0.25, 2.0]), min_size=1, max_size=5),
+       epsilon=st.one_of(st.none(), st.sampled_from([0.0, 0.15, 0.5, 1.0])),
+       seed=st.integers(0, 2**32 - 1))
+def test_choosing_in_python_draws_and_picks_as_the_kernels(q: list[float],
+                                                           epsilon: float | None,
+                                                           seed: int) -> None:
+    # the live agent chooses in Python (a numba call with a Generator costs ~50 us): same
+    # action and the same random stream after it, ties included (few values: many ties)
+    values = np.array(q)
+    ours, theirs = np.random.default_rng(seed), np.random.default_rng(seed)
+    for _ in range(5):
+        expected = (greedy(values, theirs) if epsilon is None
+                    else epsilon_greedy(values, epsilon, theirs))
+        assert choose(values, epsilon, ours) == expected
+    assert ours.bit_generator.state == theirs.bit_generator.state
 
 
 def test_test_mode_neither_learns_nor_grows_the_table() -> None:

@@ -130,7 +130,7 @@ class Learner:
     # --- what the views show -----------------------------------------------------------
     @property
     def pose(self) -> tuple[float, float, float]:
-        x, y, theta = (float(v) for v in self.agent.sim.pose)
+        x, y, theta = self.agent.sim.pose.tolist()
         return x, y, theta
 
     @property

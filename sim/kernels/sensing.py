@@ -260,3 +260,20 @@ def advance(
     if steps_taken + 1 >= params.step_limit:
         return reward, TIMEOUT
     return reward, RUNNING
+
+
+@njit(cache=True)
+def advance_and_observe(
+    pose: np.ndarray, action: int, steps_taken: int, walls: np.ndarray, goal: np.ndarray,
+    landmarks: np.ndarray, params: SimParams, rng: np.random.Generator, buf: SensorBuffers,
+) -> tuple[float, int, int]:
+    """:func:`advance`, then :func:`observe` unless the step ended at a goal or a collision
+    (as the training loop does, so the random stream is the same): one call from Python
+    instead of two. A call that takes a ``Generator`` costs numba ~50 µs of argument handling
+    (typing and unboxing it), several times the step itself (``rlpr-lab bench``,
+    ``env_steps_per_s``). Returns (reward, status, detected lines; -1 when not observed)."""
+    reward, status = advance(pose, action, steps_taken, walls, goal, params, rng)
+    n_lines = -1
+    if status in (RUNNING, TIMEOUT):
+        n_lines = observe(pose, walls, landmarks, params, rng, buf)
+    return reward, status, n_lines
