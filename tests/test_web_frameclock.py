@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 
 from app.web.commands import Play, SetSpeed
 from app.web.frameclock import MIN_RATE, FrameClock
@@ -65,6 +66,35 @@ def test_a_clock_with_room_keeps_the_full_rate() -> None:
     painted = _painters(clock, 3, 0.0005, 2.0)
     assert not clock.reduced and clock.rate == 30.0
     assert min(painted.values()) >= 0.7 * 30 * 2.0
+
+
+def _late_frames(clock: FrameClock, seconds: float, draw: Callable[[], None]) -> None:
+    """Frames asked for 30 times a second, each 20 ms after it was due (0.6 of the
+    interval: late by any measure), painted by ``draw``."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        began = time.monotonic()
+        clock.paint(began - 0.02, draw)
+        time.sleep(max(0.0, began + 1 / 30 - time.monotonic()))
+
+
+def test_late_frames_with_room_on_the_core_keep_the_full_rate() -> None:
+    # Many sessions whose frames fall due together queue for the turn and are late while the
+    # core has room (40 tabs: the rate fell to 1-2 frames/s with the server at 0.7 core).
+    clock = FrameClock(30.0)
+    _late_frames(clock, 1.5, lambda: None)
+    assert clock.rate == 30.0 and not clock.reduced
+
+
+def test_late_frames_on_a_busy_core_lower_the_rate() -> None:
+    def burn() -> None:  # painting that takes the whole frame interval of CPU
+        end = time.thread_time() + 1 / 30
+        while time.thread_time() < end:
+            pass
+
+    clock = FrameClock(30.0)
+    _late_frames(clock, 1.5, burn)
+    assert clock.reduced
 
 
 def test_a_fixed_clock_never_changes_its_rate() -> None:

@@ -10,12 +10,18 @@ The clock does two things.
 * **One rate for all.** Every session asks for its next frame ``interval`` seconds after
   its last one began, with the same ``interval`` for all. The clock watches how late frames
   are painted (the time from when a frame was due to when its turn came, as a fraction of
-  the interval): late by more than :data:`LATE` on average over half a second means the
-  process cannot keep up, and the rate goes down by :data:`SLOWER`; on time (less than
-  :data:`ON_TIME`) and it creeps back up by :data:`FASTER`, to at most ``max_rate``. So when
-  the server cannot give every tab ``max_rate`` frames/s, every tab gets the same lower
-  rate, and the slack it leaves keeps learning (stepped by wall clock, never waiting for a
-  frame) at its speed. ``reduced`` says so; the panel shows it.
+  the interval). Late by more than :data:`LATE` on average over half a second while the
+  process is busy means it cannot keep up, and the rate goes down by :data:`SLOWER`; on
+  time (less than :data:`ON_TIME`), or not busy, and it creeps back up by :data:`FASTER`, to
+  at most ``max_rate``. So when the server cannot give every tab ``max_rate`` frames/s,
+  every tab gets the same lower rate, and the slack it leaves keeps learning (stepped by
+  wall clock, never waiting for a frame) at its speed. ``reduced`` says so; the panel shows
+  it.
+* **Busy** means the process used at least :data:`BUSY` of a core over the window, or the
+  turn was held that much of it (painting that waits, not computes). Lateness alone is not
+  enough: many sessions whose frames fall due together queue for the turn, and are late,
+  while the core still has room. Measured with 40 tabs on one process, the rate fell to
+  1-2 frames/s with the server at 0.7 of its core and learning behind (docs/web.md).
 """
 
 from __future__ import annotations
@@ -30,6 +36,8 @@ LATE = 0.3
 ON_TIME = 0.1
 """Mean lateness below which the rate goes up again."""
 SLOWER, FASTER = 0.85, 1.06
+BUSY = 0.9
+"""Share of a core (process CPU time, or the turn held) from which late frames mean overload."""
 WINDOW = 0.5  # s between rate decisions
 MIN_RATE = 1.0  # frames/s: never slower than this
 
@@ -47,6 +55,8 @@ class FrameClock:
         self._window_start = time.monotonic()
         self._lateness = 0.0
         self._painted = 0
+        self._held = 0.0  # s the turn was held in this window
+        self._cpu_start = time.process_time()
         self.frames = 0  # painted, all sessions
 
     @property
@@ -70,7 +80,7 @@ class FrameClock:
         try:
             draw()
         finally:
-            self._release(start - due)
+            self._release(start - due, time.monotonic() - start)
 
     def _acquire(self) -> None:
         with self._lock:
@@ -81,9 +91,10 @@ class FrameClock:
             self._waiters.append(turn)
         turn.wait()  # _release hands the turn over: still busy
 
-    def _release(self, late: float) -> None:
+    def _release(self, late: float, held: float) -> None:
         with self._lock:
             self.frames += 1
+            self._held += held
             self._account(max(0.0, late))
             if self._waiters:
                 self._waiters.popleft().set()
@@ -99,9 +110,13 @@ class FrameClock:
         if now - self._window_start < WINDOW:
             return
         mean = self._lateness / self._painted
+        cpu = time.process_time()
+        span = now - self._window_start
+        busy = max(cpu - self._cpu_start, self._held) >= BUSY * span
         if self._adaptive:
-            if mean > LATE:
+            if mean > LATE and busy:
                 self._rate = max(MIN_RATE, self._rate * SLOWER)
-            elif mean < ON_TIME:
+            elif mean < ON_TIME or not busy:
                 self._rate = min(self.max_rate, self._rate * FASTER)
         self._window_start, self._lateness, self._painted = now, 0.0, 0
+        self._held, self._cpu_start = 0.0, cpu
