@@ -12,6 +12,7 @@ import viser.transforms as vtf
 from app.web.overlays import (
     ACTION_COLOURS,
     DROPPED_COLOUR,
+    LINEAR_CHANNEL,
     NOTHING_COLOUR,
     UNKNOWN_COLOUR,
     dashes,
@@ -23,6 +24,7 @@ from app.web.panels import bits_html, legend_html, q_bars_html
 from app.web.qmap import QMap
 from app.web.scene import (
     CAMERA_FOV,
+    LANDMARK_COLOURS,
     grid_segments,
     landmark_colour,
     line_colour,
@@ -114,6 +116,26 @@ def test_dropped_scans_are_dashed_and_empty_scans_grey() -> None:
     assert {tuple(c) for c in colours[2:]} == {DROPPED_COLOUR}
     lengths = np.hypot(rows[2:, 2] - rows[2:, 0], rows[2:, 3] - rows[2:, 1])
     assert lengths.sum() < 2.0  # gaps between the dashes
+
+
+def test_scans_without_drops_are_one_segment_each_in_their_colours() -> None:
+    obs = Observation(
+        landmarks=np.array([3, -1, 15]), lines_robot=np.zeros((0, 4)),
+        lines_world=np.zeros((0, 4)), ray_ends=np.array([[1.0, 0.0], [0.0, 1.0], [-2.0, 0.5]]),
+        ray_walls=np.array([5, -1, 7]), ray_dropped=np.array([False, False, False]),
+    )
+    rows, colours = ray_segments(np.array([0.5, 0.25]), obs)
+    np.testing.assert_array_equal(rows, [[0.5, 0.25, 1.0, 0.0], [0.5, 0.25, 0.0, 1.0],
+                                         [0.5, 0.25, -2.0, 0.5]])
+    assert [tuple(c) for c in colours] == [landmark_colour(3), NOTHING_COLOUR,
+                                           landmark_colour(15)]
+
+
+def test_the_rays_linear_colour_table_is_line_colour() -> None:
+    rng = np.random.default_rng(0)
+    for srgb in [*LANDMARK_COLOURS, NOTHING_COLOUR, DROPPED_COLOUR,
+                 *(tuple(int(v) for v in rng.integers(0, 256, 3)) for _ in range(50))]:
+        assert tuple(int(v) for v in LINEAR_CHANNEL[np.array(srgb)]) == line_colour(srgb)
 
 
 def test_bits_html_marks_exactly_the_set_bits() -> None:

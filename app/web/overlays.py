@@ -22,7 +22,13 @@ import viser
 
 from app.web.nodes import set_props
 from app.web.qmap import QMap
-from app.web.scene import dashes, landmark_colour, line_colour, polygon_mesh, segments_3d
+from app.web.scene import (
+    LANDMARK_COLOURS,
+    dashes,
+    line_colour,
+    polygon_mesh,
+    segments_3d,
+)
 from rlpr.regions import NEAR, RegionConfig, Variant, boundary_segments, regions, tau_prime_pairs
 from sim.simulator import Observation
 
@@ -40,20 +46,31 @@ UNKNOWN_COLOUR = (215, 215, 215)
 MapQuantity = Literal["greedy action", "max Q"]
 
 
+_PALETTE = np.array(LANDMARK_COLOURS, np.uint8)
+LINEAR_CHANNEL = np.array([line_colour((v, v, v))[0] for v in range(256)], np.uint8)
+"""line_colour per channel, as a table: the rays' colours of a frame in one lookup."""
+
+
 def ray_segments(origin: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
-    """Segments (n, 4) and their on-screen colours (n, 3) for the landmark scans."""
-    rows: list[np.ndarray] = []
-    colours: list[tuple[int, int, int]] = []
-    for end, seen, dropped in zip(obs.ray_ends, obs.landmarks, obs.ray_dropped, strict=True):
-        if dropped:
-            parts = dashes(origin, np.asarray(end, float))
-            colour = DROPPED_COLOUR
-        else:
-            parts = np.array([[*origin, *end]], float)
-            colour = landmark_colour(int(seen)) if seen >= 0 else NOTHING_COLOUR
-        rows.append(parts)
-        colours += [colour] * len(parts)
-    return np.concatenate(rows).reshape(-1, 4), np.asarray(colours, np.uint8).reshape(-1, 3)
+    """Segments (n, 4) and their on-screen colours (n, 3) for the landmark scans: a scan
+    that saw a landmark in its colour, one that saw none grey, a dropped one dashed."""
+    ends = np.asarray(obs.ray_ends, float).reshape(-1, 2)
+    seen = np.asarray(obs.landmarks).reshape(-1)
+    dropped = np.asarray(obs.ray_dropped, bool).reshape(-1)
+    colours = np.empty((len(ends), 3), np.uint8)
+    colours[:] = NOTHING_COLOUR
+    hit = seen >= 0
+    colours[hit] = _PALETTE[seen[hit] % len(_PALETTE)]
+    colours[dropped] = DROPPED_COLOUR
+    if not dropped.any():  # every frame while sigma = 1: one segment per scan
+        rows = np.empty((len(ends), 4))
+        rows[:, :2] = origin
+        rows[:, 2:] = ends
+        return rows, colours
+    parts = [dashes(origin, end) if gone else np.array([[*origin, *end]], float)
+             for end, gone in zip(ends, dropped, strict=True)]
+    counts = [len(part) for part in parts]
+    return np.concatenate(parts).reshape(-1, 4), np.repeat(colours, counts, axis=0)
 
 
 class PerceptionView:
@@ -82,9 +99,8 @@ class PerceptionView:
         self._pieces.visible = bool(len(obs.lines_world))
         lap("pieces")
         rows, colours = ray_segments(np.asarray(pose[:2], float), obs)
-        linear = np.array([line_colour((int(r), int(g), int(b))) for r, g, b in colours], np.uint8)
         set_props(self._rays, points=segments_3d(rows, _RAYS_Z),
-                  colors=np.repeat(linear[:, None, :], 2, axis=1))
+                  colors=np.repeat(LINEAR_CHANNEL[colours][:, None, :], 2, axis=1))
         if not self._rays.visible:
             self._rays.visible = True
         lap("rays")
