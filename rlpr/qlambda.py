@@ -130,9 +130,19 @@ def choose(q: np.ndarray, epsilon: float | None, rng: np.random.Generator) -> in
     values = q.tolist()
     if epsilon is not None and rng.random() < epsilon:
         return int(rng.integers(0, len(values)))
-    best = max(values)
-    ties = [a for a, value in enumerate(values) if value == best]
-    return ties[0] if len(ties) == 1 else ties[int(rng.integers(0, len(ties)))]
+    best, ties = values[0], 1  # greedy's scan, step for step (NaN included)
+    for value in values[1:]:
+        if value > best:
+            best, ties = value, 1
+        elif value == best:
+            ties += 1
+    pick = 0 if ties == 1 else int(rng.integers(0, ties))
+    for a, value in enumerate(values):
+        if value == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return 0
 
 
 @njit(cache=True)

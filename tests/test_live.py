@@ -40,14 +40,15 @@ def test_live_agent_matches_the_compiled_loop(grlpr: bool, variant: str, rho: in
 
 
 @settings(max_examples=200, deadline=None)
-@given(q=st.lists(st.sampled_from([-1.0, -0.5, 0.0, 0.25, 2.0]), min_size=1, max_size=5),
+@given(q=st.lists(st.sampled_from([-1.0, -0.5, -0.0, 0.0, 0.25, 2.0, float("nan")]),
+                  min_size=1, max_size=5),
        epsilon=st.one_of(st.none(), st.sampled_from([0.0, 0.15, 0.5, 1.0])),
        seed=st.integers(0, 2**32 - 1))
 def test_choosing_in_python_draws_and_picks_as_the_kernels(q: list[float],
                                                            epsilon: float | None,
                                                            seed: int) -> None:
     # the live agent chooses in Python (a numba call with a Generator costs ~50 us): same
-    # action and the same random stream after it, ties included (few values: many ties)
+    # action and the same random stream after it, ties (few values: many) and NaN included
     values = np.array(q)
     ours, theirs = np.random.default_rng(seed), np.random.default_rng(seed)
     for _ in range(5):
