@@ -264,6 +264,9 @@ def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: L
     # (and fails after 10 s otherwise); each move takes a positive, plausible time.
     from app.web.bench_browser import slider_latency
 
-    latencies = slider_latency(live_app.url, trials=3)
-    assert len(latencies) == 3
-    assert all(0 < ms < 5000 for ms in latencies), latencies
+    times = slider_latency(live_app.url, trials=3)
+    assert len(times.total) == len(times.server) == 3
+    assert all(0 < ms < 5000 for ms in times.total), times
+    # the server's part is found for every move, and is a part
+    assert all(ms is not None and 0 <= ms <= total
+               for ms, total in zip(times.server, times.total, strict=True)), times

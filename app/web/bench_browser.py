@@ -1,7 +1,7 @@
 """The web benchmarks that drive a real headless Chromium (Debian's, through Playwright).
 
 * :func:`slider_latency`: milliseconds from typing a new rho into its box until a frame
-  showing it has been produced (docs/web.md, "Slider latency");
+  showing it has been produced, and the server's part of it (docs/web.md, "Slider latency");
 * :func:`first_frame_seconds`: from opening the landing page to the first drawn frame of the
   scene, in a fresh browser profile and again on a second visit (the viser client then comes
   from the browser's cache: ``/viewer/`` answers ``304 Not Modified``).
@@ -15,9 +15,10 @@ import os
 import tempfile
 import time
 from contextlib import AbstractContextManager
-from typing import Any
+from typing import Any, NamedTuple
 
 import httpx
+import zstandard
 
 from sim.benchmark import cpu_affinity
 
@@ -59,9 +60,42 @@ _LATENCY_PROBE = """() => {
 }"""
 
 
-def slider_latency(url: str, trials: int, speed: float | None = None) -> list[float]:
+class SliderTimes(NamedTuple):
+    """Per move, milliseconds: ``total`` from the keystroke to the drawn frame; ``server``
+    the part between the browser's websocket sending the new value and receiving the first
+    batch that shows it (the relay, the server and the way back; None where a move's messages
+    were not matched)."""
+
+    total: list[float]
+    server: list[float | None]
+
+
+def _shows(payload: bytes | str, text: bytes) -> bool:
+    """Whether a batch from viser's websocket (zstd-packed msgpack) contains ``text``."""
+    if not isinstance(payload, bytes) or len(payload) < 16:
+        return False
+    size, packed = int.from_bytes(payload[:8], "little"), int.from_bytes(payload[8:16], "little")
+    try:
+        raw = zstandard.ZstdDecompressor().decompress(payload[16:16 + packed],
+                                                      max_output_size=size)
+    except zstandard.ZstdError:
+        return False
+    return text in raw
+
+
+def _server_part(start_ms: float, text: str, sent: list[tuple[float, bytes | str]],
+                 received: list[tuple[float, bytes | str]]) -> float | None:
+    out = next((t for t, _ in sent if t >= start_ms), None)
+    if out is None:
+        return None
+    back = next((t for t, p in received if t >= out and _shows(p, text.encode())), None)
+    return None if back is None else back - out
+
+
+def slider_latency(url: str, trials: int, speed: float | None = None) -> SliderTimes:
     """Milliseconds from typing a new rho into its box (a keystroke sent to Chromium) until a
-    frame showing the new value has been produced, while the session plays at ``speed``.
+    frame showing the new value has been produced, while the session plays at ``speed``; and
+    the server's part of each (websocket times as Playwright reports them).
 
     The new value is sent on typing; it shows in the status line, which goes out in the same
     ``atomic()`` batch as the scene. Focusing and selecting the box (Playwright's actionability
@@ -71,9 +105,18 @@ def slider_latency(url: str, trials: int, speed: float | None = None) -> list[fl
     from playwright.sync_api import sync_playwright
 
     latencies: list[float] = []
+    server: list[float | None] = []
+    sent: list[tuple[float, bytes | str]] = []
+    received: list[tuple[float, bytes | str]] = []
+
+    def on_websocket(socket: Any) -> None:
+        socket.on("framesent", lambda p: sent.append((1000 * time.time(), p)))
+        socket.on("framereceived", lambda p: received.append((1000 * time.time(), p)))
+
     with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = _browser(playwright, profile)
         page = context.new_page()
+        page.on("websocket", on_websocket)
         page.goto(url)
         viewer = page.frame_locator("#viewer")
         viewer.get_by_role("button", name="Step").wait_for(timeout=60_000)
@@ -92,13 +135,16 @@ def slider_latency(url: str, trials: int, speed: float | None = None) -> list[fl
                            "throw new Error(`already on the page: ${text}`); "
                            "const l = window.__lat; l.watching = false; "
                            "delete l.shown; l.expect = text; }", f"rho {rho} ·")
+            sent.clear()
+            received.clear()
             start = 1000 * time.time()
             page.keyboard.insert_text(str(rho))
             frame.wait_for_function("() => window.__lat.shown !== undefined", timeout=10_000)
             latencies.append(frame.evaluate("() => window.__lat.shown") - start)
+            server.append(_server_part(start, f"rho {rho} \u00b7", list(sent), list(received)))
             box.press("Enter")
         context.close()
-    return latencies
+    return SliderTimes(latencies, server)
 
 
 # The status line is sent in the same atomic() batch as the scene's first frame: the first

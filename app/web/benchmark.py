@@ -11,6 +11,8 @@ Figures:
   as fast as it can, and ``web_steps_per_s`` the learning speed meanwhile;
 * ``web_slider_latency_p95_ms`` (and the median): from typing a new value into the rho
   slider's box (a keystroke sent to Chromium) until a frame showing it has been produced;
+  ``web_slider_server_median_ms`` the server's part: from the browser's websocket sending
+  the value to it receiving the first batch that shows it;
 * ``web_first_frame_s``: from opening the landing page in a fresh Chromium to the first drawn
   frame of the scene; ``web_first_frame_repeat_s`` the same on a second visit (cached);
 * ``web_20_viewers_min_fps``, ``web_20_viewers_server_cores``: 20 viewers of one
@@ -104,9 +106,13 @@ def measure_web(quick: bool = False) -> dict[str, float]:
         results["web_steps_per_s"] = one["steps_per_s"]
         results["web_one_client_server_cores"] = one["server_cores"]
     with served() as app:
-        latencies = sorted(slider_latency(app.url, 10 if quick else 40))
+        times = slider_latency(app.url, 10 if quick else 40)
+        latencies = sorted(times.total)
         results["web_slider_latency_median_ms"] = statistics.median(latencies)
         results["web_slider_latency_p95_ms"] = latencies[max(0, round(0.95 * len(latencies)) - 1)]
+        matched = [ms for ms in times.server if ms is not None]
+        if matched:
+            results["web_slider_server_median_ms"] = statistics.median(matched)
     with served() as app:
         results.update(first_frame_seconds(app.url))
     with served(shared=True) as app:
