@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import httpx
 import zstandard
 
+from app.web.bench_clients import unpack_batch
 from sim.benchmark import cpu_affinity
 
 
@@ -71,16 +72,13 @@ class SliderTimes(NamedTuple):
 
 
 def _shows(payload: bytes | str, text: bytes) -> bool:
-    """Whether a batch from viser's websocket (zstd-packed msgpack) contains ``text``."""
+    """Whether a batch from viser's websocket contains ``text``."""
     if not isinstance(payload, bytes) or len(payload) < 16:
         return False
-    size, packed = int.from_bytes(payload[:8], "little"), int.from_bytes(payload[8:16], "little")
     try:
-        raw = zstandard.ZstdDecompressor().decompress(payload[16:16 + packed],
-                                                      max_output_size=size)
+        return text in unpack_batch(payload)
     except zstandard.ZstdError:
         return False
-    return text in raw
 
 
 def _server_part(start_ms: float, text: str, sent: list[tuple[float, bytes | str]],
@@ -88,7 +86,8 @@ def _server_part(start_ms: float, text: str, sent: list[tuple[float, bytes | str
     out = next((t for t, _ in sent if t >= start_ms), None)
     if out is None:
         return None
-    back = next((t for t, p in received if t >= out and _shows(p, text.encode())), None)
+    wanted = text.encode()
+    back = next((t for t, p in received if t >= out and _shows(p, wanted)), None)
     return None if back is None else back - out
 
 

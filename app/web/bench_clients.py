@@ -171,6 +171,14 @@ def camera_message() -> bytes:
     return msgspec.msgpack.encode(camera.as_serializable_dict([]))
 
 
+def unpack_batch(raw: bytes, decompressor: zstandard.ZstdDecompressor | None = None) -> bytes:
+    """One websocket message of viser's server, unpacked: two little-endian uint64 sizes
+    (unpacked, packed), then a zstd frame of msgpack."""
+    size, packed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
+    decompressor = decompressor or zstandard.ZstdDecompressor()
+    return decompressor.decompress(raw[16 : 16 + packed], max_output_size=size)
+
+
 class Viewer:
     """One websocket viewer; counts the frames (``/robot`` position updates) it receives."""
 
@@ -181,8 +189,7 @@ class Viewer:
         self._decompress = zstandard.ZstdDecompressor()
 
     def _count(self, raw: bytes) -> None:
-        size, packed = int.from_bytes(raw[:8], "little"), int.from_bytes(raw[8:16], "little")
-        inner = self._decompress.decompress(raw[16 : 16 + packed], max_output_size=size)
+        inner = unpack_batch(raw, self._decompress)
         for message in msgspec.msgpack.decode(inner)["messages"]:
             if message.get("type") == "SetPositionMessage" and message.get("name") == "/robot":
                 self.frames += 1

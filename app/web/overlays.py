@@ -57,8 +57,7 @@ def ray_segments(origin: np.ndarray, obs: Observation) -> tuple[np.ndarray, np.n
     ends = np.asarray(obs.ray_ends, float).reshape(-1, 2)
     seen = np.asarray(obs.landmarks).reshape(-1)
     dropped = np.asarray(obs.ray_dropped, bool).reshape(-1)
-    colours = np.empty((len(ends), 3), np.uint8)
-    colours[:] = NOTHING_COLOUR
+    colours = np.full((len(ends), 3), NOTHING_COLOUR, np.uint8)
     hit = seen >= 0
     colours[hit] = _PALETTE[seen[hit] % len(_PALETTE)]
     colours[dropped] = DROPPED_COLOUR

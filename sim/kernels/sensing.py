@@ -270,8 +270,8 @@ def advance_and_observe(
     """:func:`advance`, then :func:`observe` unless the step ended at a goal or a collision
     (as the training loop does, so the random stream is the same): one call from Python
     instead of two. A call that takes a ``Generator`` costs numba ~50 µs of argument handling
-    (typing and unboxing it), several times the step itself (``rlpr-lab bench``,
-    ``env_steps_per_s``). Returns (reward, status, detected lines; -1 when not observed)."""
+    (typing and unboxing it; measured here: 48 µs against 1.5 µs for a trivial function
+    without one). Returns (reward, status, detected lines; -1 when not observed)."""
     reward, status = advance(pose, action, steps_taken, walls, goal, params, rng)
     n_lines = -1
     if status in (RUNNING, TIMEOUT):
