@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 
 from app.commands.serve import auto_workers
+from app.web.bench_clients import process_tree
 
 
 def _free_port() -> int:
@@ -28,8 +29,11 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
         [sys.executable, "-m", "app.cli", "serve", "--no-browser", "--port", str(port)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
         # Ctrl+C as at a terminal, whatever this process inherited (an ignored SIGINT is
-        # inherited through exec, and Python then installs no KeyboardInterrupt handler)
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        # inherited through exec, and Python then installs no KeyboardInterrupt handler);
+        # its own process group, as a terminal's foreground job, so Ctrl+C can go to the group
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        start_new_session=True)
+    workers: list[int] = []
     try:
         assert process.stdout is not None
         line = process.stdout.readline()  # blocks until the server says where it is
@@ -47,9 +51,17 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
         assert health.json()["workers"] == auto_workers(shared=False)
         page = httpx.get(f"http://127.0.0.1:{port}/", timeout=5)
         assert page.status_code == 200 and "RLPR Lab" in page.text
+        workers = [pid for pid in process_tree(process.pid) if pid != process.pid]
+        assert len(workers) == health.json()["workers"]
     finally:
-        process.send_signal(signal.SIGINT)
+        # Ctrl+C at a terminal: SIGINT to every process of the foreground process group
+        os.killpg(process.pid, signal.SIGINT)
         code = process.wait(timeout=30)
     rest = process.stdout.read() if process.stdout is not None else ""
     assert code == 130, rest  # interrupted, cleanly: no traceback
     assert "Traceback" not in rest
+    assert "ended (exit code" not in rest, rest  # the workers were stopped, not lost
+    deadline = time.monotonic() + 10
+    while any(Path(f"/proc/{pid}").exists() for pid in workers):
+        assert time.monotonic() < deadline, "a worker outlived the server"
+        time.sleep(0.1)

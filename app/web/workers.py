@@ -146,16 +146,20 @@ class WorkerPool:
         self.workers: list[Worker] = []
         for index in range(count):
             # a fresh interpreter (never a fork of this threaded one), its end of a socket
-            # pair as the pipe; it ends when the pipe closes, so also when this process dies
+            # pair as the pipe; it ends when the pipe closes, so also when this process dies.
+            # Its own session: Ctrl+C at the terminal (SIGINT to the foreground process group)
+            # reaches this process only, which then stops the workers in order (close()),
+            # instead of every worker dying at once with a KeyboardInterrupt traceback.
             mine, theirs = socket.socketpair()
             process = subprocess.Popen(
                 [sys.executable, "-m", "app.web.worker", str(theirs.fileno()), str(index),
-                 str(count)], pass_fds=[theirs.fileno()])
+                 str(count)], pass_fds=[theirs.fileno()], start_new_session=True)
             theirs.close()
             conn = Connection(mine.detach())
             conn.send(per_worker)
             self.workers.append(Worker(index, process, conn))
         self._route_lock = threading.Lock()
+        self._closing = False  # set by close(): a worker ending then is not an error
         for worker in self.workers:
             self._wait_ready(worker)
         self._readers = [threading.Thread(target=self._read, args=(w,), daemon=True,
@@ -187,7 +191,7 @@ class WorkerPool:
                 self._event(worker, status, value)
             else:
                 worker.resolve(request_id, status, value)
-        if worker.alive:
+        if worker.alive and not self._closing:
             log.error("worker %d ended (exit code %s); its tabs are disconnected",
                       worker.index, worker.process.poll())
         worker.gone()
@@ -220,6 +224,7 @@ class WorkerPool:
         return self.workers[int(match.group(1))]
 
     def close(self, timeout: float = 15.0) -> None:
+        self._closing = True
         for worker in self.workers:
             if worker.alive:
                 with contextlib.suppress(Exception):
