@@ -28,12 +28,17 @@ def pyplot() -> Any:
 
 
 def save_both(figure: Any, stem: Path) -> list[Path]:
-    """Write ``stem``.png and ``stem``.svg atomically; returns the paths."""
+    """Write ``stem``.png and ``stem``.svg atomically; returns the paths. The same figure
+    gives the same bytes (no dates; the SVG's element ids salted by the name, not random), so
+    regenerating unchanged results changes no file."""
+    import matplotlib
+
     paths = []
     for suffix in (".png", ".svg"):
         buffer = io.BytesIO()
         metadata = {"Software": None} if suffix == ".png" else {"Date": None}
-        figure.savefig(buffer, format=suffix[1:], dpi=110, metadata=metadata)
+        with matplotlib.rc_context({"svg.hashsalt": stem.name}):
+            figure.savefig(buffer, format=suffix[1:], dpi=110, metadata=metadata)
         path = stem.with_suffix(suffix)
         atomic_write_bytes(path, buffer.getvalue())
         paths.append(path)
