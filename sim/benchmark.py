@@ -119,6 +119,64 @@ def reference_ratio(results: dict[str, float]) -> float:
     return results["sim_steps_per_s"] / results["reference_steps_per_s"]
 
 
+PACE_STEPS = 200_000
+"""Steps of :func:`machine_pace` (about a second on this machine on a good day)."""
+
+
+def machine_pace() -> float:
+    """Steps/s of the compiled loop in ``office`` (perfect lines, one short run): how fast this
+    machine runs *now*. A shared machine's speed moves (here the same code ran 130,000-360,000
+    steps/s on different hours), so ``rlpr-lab bench`` reads it before and after its figures,
+    which can then be judged against the machine's state at the time."""
+    settings = BenchSettings(steps=PACE_STEPS, repeats=1)
+    return compiled_steps_per_s(settings, PERFECT, settings.steps)
+
+
+def cpu_ticks() -> tuple[int, int] | None:
+    """(all, stolen) CPU ticks since boot from ``/proc/stat`` (None where there is none):
+    "stolen" is time the hypervisor gave to other machines while this one wanted to run."""
+    try:
+        with open("/proc/stat") as stat:
+            fields = stat.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != "cpu" or len(fields) < 9:
+        return None
+    ticks = [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal
+    return sum(ticks), ticks[7]
+
+
+@dataclass
+class MachineWatch:
+    """The machine's state over a measurement: its pace before and after, and the share of
+    the CPU time the hypervisor took (:func:`watch_machine`)."""
+
+    pace_before: float
+    pace_after: float | None = None
+    ticks_before: tuple[int, int] | None = None
+    ticks_after: tuple[int, int] | None = None
+
+    @property
+    def steal_share(self) -> float | None:
+        if self.ticks_before is None or self.ticks_after is None:
+            return None
+        total = self.ticks_after[0] - self.ticks_before[0]
+        return (self.ticks_after[1] - self.ticks_before[1]) / total if total > 0 else 0.0
+
+    def as_dict(self) -> dict[str, float | None]:
+        return {"pace_before_steps_per_s": self.pace_before,
+                "pace_after_steps_per_s": self.pace_after, "steal_share": self.steal_share}
+
+
+@contextmanager
+def watch_machine() -> Iterator[MachineWatch]:
+    """Read :func:`machine_pace` and the CPU ticks before and after the block."""
+    watch = MachineWatch(pace_before=machine_pace(), ticks_before=cpu_ticks())
+    yield watch
+    watch.ticks_after = cpu_ticks()
+    watch.pace_after = machine_pace()
+
+
 def machine() -> dict[str, object]:
     import numba
 

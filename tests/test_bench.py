@@ -31,6 +31,11 @@ def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
         assert isinstance(figures[key], float) and figures[key] > 0, key
     assert figures["machine"]["cpu_count"] >= 1
     assert {"python", "numba"} <= set(figures["machine"])
+    # the machine's state while measuring: its pace before and after, the CPU the host took
+    machine = figures["machine"]
+    assert machine["pace_before_steps_per_s"] > 0 and machine["pace_after_steps_per_s"] > 0
+    assert machine["steal_share"] is None or 0.0 <= machine["steal_share"] <= 1.0
+    assert any(line.strip().startswith("machine pace") for line in lines[:-1])
     assert any("sim_steps_per_s" in line for line in lines[:-1])  # the readable table
 
 
@@ -55,3 +60,11 @@ def test_web_parts_without_the_test_extras_say_what_to_install(
             "pip install -e '.[test]'") in err
     assert "rlpr-lab bench: soak skipped: needs httpx: pip install -e '.[test]'" in err
     assert "Traceback" not in err
+
+
+def test_the_host_share_is_the_stolen_part_of_the_ticks_between_the_readings() -> None:
+    from sim.benchmark import MachineWatch
+
+    watch = MachineWatch(pace_before=1.0, ticks_before=(1_000, 40), ticks_after=(1_400, 140))
+    assert watch.steal_share == 0.25  # 100 of the 400 ticks in between
+    assert MachineWatch(pace_before=1.0).steal_share is None  # no /proc/stat

@@ -167,9 +167,14 @@ def run(args: argparse.Namespace) -> int:
         load_world(settings.world)
     except WorldError as error:
         raise UserError(str(error)) from error
-    results = measure(args.only or list(BENCHMARKS), settings)
+    with benchmark.one_core(), benchmark.watch_machine() as watch:
+        results = measure(args.only or list(BENCHMARKS), settings)
     print(f"world {settings.world}, {settings.steps:,} compiled steps, "
           f"median of {settings.repeats}")
+    steal = watch.steal_share
+    print(f"  machine pace {watch.pace_before:,.0f} -> {watch.pace_after or 0:,.0f} compiled "
+          "steps/s before and after (a shared machine's speed moves: read the figures with it)"
+          + ("" if steal is None else f"; CPU taken by the host meanwhile {100 * steal:.1f} %"))
     for name, value in results.items():
         if name in BENCHMARKS or name in _GROUP:
             entry = BENCHMARKS[_GROUP.get(name, name)]
@@ -181,5 +186,5 @@ def run(args: argparse.Namespace) -> int:
         shown = f"{value:>14,.3f}" if 0 < abs(value) < 1 else f"{value:>14,.1f}"
         print(f"  {name:<31} {shown} {unit:<8} {description}")
     if args.json:
-        print(json.dumps({**results, "machine": benchmark.machine()}))
+        print(json.dumps({**results, "machine": {**benchmark.machine(), **watch.as_dict()}}))
     return 0
