@@ -11,6 +11,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.cli import main
 from app.web import WebSettings, create_app
+from app.web.viewer import with_viewer_hooks
 
 TOKEN = "let-me-present"
 
@@ -116,6 +117,16 @@ def test_serve_on_a_taken_port_is_a_user_error(capsys: pytest.CaptureFixture[str
         port = taken.getsockname()[1]
         assert main(["serve", "--port", str(port), "--no-browser"]) == 2
     assert f"cannot listen on 127.0.0.1:{port}" in capsys.readouterr().err
+
+
+def test_the_viewer_page_runs_our_hooks_before_viser(client: TestClient) -> None:
+    page = client.get("/viewer/").text
+    hooks = page.index("window.rlprViewer")
+    assert hooks < page.index("<script", page.index("</script>", hooks))  # viser's come after
+    assert with_viewer_hooks(b"<html><head><title>x</title>", b"go()") == (
+        b"<html><head><script>go()</script><title>x</title>")
+    with pytest.raises(ValueError, match="no <head>"):
+        with_viewer_hooks(b"<html><body></body></html>", b"go()")
 
 
 def test_the_viewer_page_is_cached_by_the_browser(client: TestClient) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 from browser_support import open_viewer as support_open_viewer
 from browser_support import wait_for
@@ -270,3 +271,30 @@ def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: L
     # the server's part is found for every move, and is a part
     assert all(ms is not None and 0 <= ms <= total
                for ms, total in zip(times.server, times.total, strict=True)), times
+
+
+_QUAD = ("() => { const q = window.rlprViewer.backgroundQuad; "
+         "return q && {visible: q.visible, enabled: q.material.uniforms.enabled.value}; }")
+
+
+def test_viser_background_quad_is_drawn_only_with_an_image(
+    live_app: LiveApp, browser: BrowserContext
+) -> None:
+    """viser's background-image quad ran its shader over the whole canvas in every frame with
+    no image set, ~3.5 ms of a software-rendered frame (docs/web.md, "What a frame costs in the
+    browser"): ``static/viewer-hooks.js`` hides it while it has nothing to show. An image set
+    through viser still shows."""
+    page, _ = open_viewer(browser, live_app)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function(_QUAD, timeout=CONNECT_TIMEOUT_MS)
+    assert frame.evaluate(_QUAD) == {"visible": False, "enabled": False}
+    server = live_app.context.viser_server
+    assert server is not None
+    server.scene.set_background_image(np.full((8, 8, 3), 200, np.uint8), format="png")
+    try:
+        frame.wait_for_function(
+            "() => { const q = window.rlprViewer.backgroundQuad; return q && q.visible; }",
+            timeout=20_000)
+        assert frame.evaluate(_QUAD) == {"visible": True, "enabled": True}
+    finally:
+        server.scene.set_background_image(None)
