@@ -28,7 +28,7 @@ from app.web.scene import (
     grid_segments,
     landmark_colour,
     line_colour,
-    outline_segments,
+    outline_edges,
     polygon_mesh,
     robot_wxyz,
     top_down_camera,
@@ -66,15 +66,15 @@ def test_grid_lines_span_the_bounds_at_every_whole_metre() -> None:
     np.testing.assert_allclose(horizontal[:, :, 0], [[-0.5, 2.2]] * 2, rtol=1e-6)
 
 
-def test_start_outlines_are_dashes_along_every_edge_of_a_closed_ring() -> None:
+def test_start_outlines_are_the_edges_of_each_closed_ring() -> None:
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    segments = outline_segments([square], 0.1, dash=0.2, gap=0.2)
-    assert segments.shape == (12, 2, 3)  # 3 dashes per 1 m edge, the closing edge included
-    lengths = np.linalg.norm(segments[:, 1, :2] - segments[:, 0, :2], axis=1)
-    np.testing.assert_allclose(lengths, 0.2, rtol=1e-6)
-    closing = segments[9:, :, :2].astype(float)  # the edge from (0, 1) back to (0, 0)
-    np.testing.assert_allclose(closing[:, 0], [[0.0, 1.0], [0.0, 0.6], [0.0, 0.2]], atol=1e-6)
-    assert outline_segments([], 0.0).shape == (0, 2, 3)
+    triangle = np.array([[2.0, 0.0], [3.0, 0.0], [2.0, 1.0]])
+    segments = outline_edges([square, triangle], 0.1)
+    assert segments.shape == (7, 2, 3) and segments.dtype == np.float32
+    np.testing.assert_allclose(segments[3, :, :2], [[0.0, 1.0], [0.0, 0.0]])  # square closed
+    np.testing.assert_allclose(segments[6, :, :2], [[2.0, 1.0], [2.0, 0.0]])  # triangle closed
+    assert np.all(segments[:, :, 2] == np.float32(0.1))
+    assert outline_edges([], 0.0).shape == (0, 2, 3)
 
 
 def test_camera_sees_the_whole_world_in_a_square_view() -> None:

@@ -66,7 +66,7 @@ def legend_html(landmarks: Iterable[int], num_actions: int) -> str:
         f"<b>Walls</b> (landmark id): {walls}<br>"
         f"{_swatch(PIECE_COLOUR, 'detected pieces (noisy line detection)', line=True)}"
         f"{_swatch(GOAL_COLOUR, 'goal')}"
-        f"{_swatch(START_COLOUR, 'start areas', line=True, dashed=True)}<br>"
+        f"{_swatch(START_COLOUR, 'start areas', line=True)}<br>"
         f"<b>Landmark scans</b>: {scans}<br>"
         f"<b>RLPR</b>: {regions} (ring regions drawn cut at 1.6 m)<br>"
         f"<b>Q map</b>: {actions} {_swatch(UNKNOWN_COLOUR, 'no value yet')}</div>"

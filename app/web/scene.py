@@ -173,7 +173,7 @@ class WorldScene:
             add(self._scene.add_line_segments(
                 "/world/grid", grid, line_colour(GRID_COLOUR), thickness=1.0,
                 thickness_units="screen"))
-        starts = outline_segments(world.start_regions, _START_Z)
+        starts = outline_edges(world.start_regions, _START_Z)
         if len(starts):
             add(self._scene.add_line_segments(
                 "/world/starts", starts, line_colour(START_COLOUR), thickness=1.5,
@@ -280,13 +280,14 @@ def dashes(start: np.ndarray, end: np.ndarray, dash: float = DASH,
     return np.column_stack([start + begins[:, None] * direction, start + ends[:, None] * direction])
 
 
-def outline_segments(polygons: tuple[np.ndarray, ...] | list[np.ndarray], z: float, *,
-                     dash: float = 0.2, gap: float = 0.2) -> np.ndarray:
-    """(n, 2, 3) float32 dashes (``dash`` long, ``gap`` apart, metres) along the closed
-    outlines of ``polygons`` ((k, 2) each)."""
+def outline_edges(polygons: tuple[np.ndarray, ...] | list[np.ndarray], z: float) -> np.ndarray:
+    """(n, 2, 3) float32 edges of the closed outlines of ``polygons`` ((k, 2) each).
+
+    Solid, not dashed: software WebGL pays per line piece, and the office's start areas as
+    dashes were 150 pieces and ~4 ms of a 30 ms frame, as edges 16 and under 1 ms (docs/web.md,
+    "What a frame costs in the browser")."""
     rings = [np.asarray(polygon, float) for polygon in polygons]
-    rows = [dashes(start, end, dash, gap) for ring in rings
-            for start, end in zip(ring, np.roll(ring, -1, axis=0), strict=True)]
+    rows = [np.column_stack([ring, np.roll(ring, -1, axis=0)]) for ring in rings if len(ring)]
     return segments_3d(np.concatenate(rows) if rows else np.zeros((0, 4)), z)
 
 
