@@ -68,3 +68,14 @@ def test_the_host_share_is_the_stolen_part_of_the_ticks_between_the_readings() -
     watch = MachineWatch(pace_before=1.0, ticks_before=(1_000, 40), ticks_after=(1_400, 140))
     assert watch.steal_share == 0.25  # 100 of the 400 ticks in between
     assert MachineWatch(pace_before=1.0).steal_share is None  # no /proc/stat
+
+
+def test_a_viewer_whose_connection_fails_says_why_instead_of_counting_nothing_silently() -> None:
+    import asyncio
+
+    from app.web.bench_clients import Viewer, free_port
+
+    viewer = Viewer()
+    asyncio.run(viewer.run(f"http://127.0.0.1:{free_port()}/", asyncio.Event()))
+    assert viewer.frames == 0 and viewer.error is not None
+    assert viewer.error.startswith(("ConnectionRefusedError", "OSError")), viewer.error

@@ -180,12 +180,15 @@ def unpack_batch(raw: bytes, decompressor: zstandard.ZstdDecompressor | None = N
 
 
 class Viewer:
-    """One websocket viewer; counts the frames (``/robot`` position updates) it receives."""
+    """One websocket viewer; counts the frames (``/robot`` position updates) it receives.
+    ``error`` says why its connection ended before it was told to stop (None while it did
+    not): such a viewer counts no more frames."""
 
     def __init__(self) -> None:
         self.frames = 0
         self.counting = False
         self.connected = asyncio.Event()
+        self.error: str | None = None
         self._decompress = zstandard.ZstdDecompressor()
 
     def _count(self, raw: bytes) -> None:
@@ -196,6 +199,12 @@ class Viewer:
                 return
 
     async def run(self, url: str, stop: asyncio.Event) -> None:
+        try:
+            await self._run(url, stop)
+        except (OSError, websockets.WebSocketException, TimeoutError) as error:
+            self.error = f"{type(error).__name__}: {error}"
+
+    async def _run(self, url: str, stop: asyncio.Event) -> None:
         async with websockets.connect(url.replace("http", "ws", 1) + "viewer", max_size=None,
                                       subprotocols=[websockets.Subprotocol("viser-v1.1.1")]) as ws:
             await ws.send(camera_message())

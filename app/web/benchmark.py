@@ -21,13 +21,17 @@ Figures:
 * ``web_20_tabs_min_fps``, ``web_20_tabs_server_cores`` (and ``_steps_per_s``,
   ``_server_us_per_frame``): 20 tabs with a session each, playing at 50 steps/s;
 * ``web_40_tabs_min_fps``, ``web_40_tabs_workers2_min_fps``: 40 such tabs on one process
-  and with ``--workers 2``; ``web_40_tabs_workers_ratio`` the second over the first.
+  and with ``--workers 2``; ``web_40_tabs_workers_ratio`` the second over the first;
+* ``web_viewers_lost``: websocket viewers, over all these runs, whose connection ended
+  before the run did (each is warned about with its error; its frames count as received,
+  so a lost viewer lowers the minimum of its run).
 """
 
 from __future__ import annotations
 
 import asyncio
 import statistics
+import sys
 import time
 from typing import Any
 
@@ -86,7 +90,12 @@ async def _watch(app: ServedApp, viewers: int, speed: float | None,
     await asyncio.gather(*tasks, return_exceptions=True)
     rates = [c.frames / elapsed for c in clients]
     steps = sum(s["total_steps"] - before.get(s["id"], 0) for s in after)
+    lost = [c.error for c in clients if c.error is not None]
+    if lost:  # counted in the minimum as the frames they got: say why they got so few
+        print(f"rlpr-lab bench: {len(lost)} of {viewers} viewers lost their connection; "
+              f"the first: {lost[0]}", file=sys.stderr)
     return {"min_frames_per_s": min(rates), "mean_frames_per_s": statistics.fmean(rates),
+            "viewers_lost": float(len(lost)),
             "server_cores": cpu / elapsed, "steps_per_s": steps / elapsed,
             "server_us_per_frame": cpu * 1e6 / max(1, sum(c.frames for c in clients))}
 
@@ -100,8 +109,10 @@ def measure_web(quick: bool = False) -> dict[str, float]:
     """All the figures (quick: shorter windows, fewer slider moves)."""
     seconds = 3.0 if quick else 8.0
     results: dict[str, float] = {}
+    runs: list[dict[str, float]] = []  # the websocket viewers' runs
     with served() as app:
         one = asyncio.run(_watch(app, 1, None, seconds))
+        runs.append(one)
         results["web_client_fps"] = one["min_frames_per_s"]
         results["web_steps_per_s"] = one["steps_per_s"]
         results["web_one_client_server_cores"] = one["server_cores"]
@@ -117,20 +128,24 @@ def measure_web(quick: bool = False) -> dict[str, float]:
         results.update(first_frame_seconds(app.url))
     with served(shared=True) as app:
         shared = asyncio.run(_watch(app, 20, None, seconds))
+        runs.append(shared)
         results["web_20_viewers_min_fps"] = shared["min_frames_per_s"]
         results["web_20_viewers_server_cores"] = shared["server_cores"]
     tabs = _tabs(20, 1, seconds)
+    runs.append(tabs)
     results["web_20_tabs_min_fps"] = tabs["min_frames_per_s"]
     results["web_20_tabs_server_cores"] = tabs["server_cores"]
     results["web_20_tabs_steps_per_s"] = tabs["steps_per_s"]
     results["web_20_tabs_server_us_per_frame"] = tabs["server_us_per_frame"]
     for workers, key in ((1, "web_40_tabs"), (2, "web_40_tabs_workers2")):
         forty = _tabs(40, workers, seconds)
+        runs.append(forty)
         results[f"{key}_min_fps"] = forty["min_frames_per_s"]
         results[f"{key}_mean_fps"] = forty["mean_frames_per_s"]
         results[f"{key}_server_cores"] = forty["server_cores"]
     results["web_40_tabs_workers_ratio"] = (results["web_40_tabs_workers2_min_fps"]
                                             / max(results["web_40_tabs_min_fps"], 1e-9))
+    results["web_viewers_lost"] = sum(run["viewers_lost"] for run in runs)
     return results
 
 
