@@ -94,6 +94,10 @@ async def _watch(app: ServedApp, viewers: int, speed: float | None,
     if lost:  # counted in the minimum as the frames they got: say why they got so few
         print(f"rlpr-lab bench: {len(lost)} of {viewers} viewers lost their connection; "
               f"the first: {lost[0]}", file=sys.stderr)
+    starved = sum(1 for c in clients if c.error is None and c.frames == 0)
+    if starved:  # connected all along, and not one frame: a frozen tab, not a lost one
+        print(f"rlpr-lab bench: {starved} of {viewers} viewers stayed connected and got no "
+              "frame", file=sys.stderr)
     return {"min_frames_per_s": min(rates), "mean_frames_per_s": statistics.fmean(rates),
             "viewers_lost": float(len(lost)),
             "server_cores": cpu / elapsed, "steps_per_s": steps / elapsed,
