@@ -11,7 +11,7 @@ import numpy as np
 import viser
 
 from app.web.explain import bit_regions
-from app.web.scene import line_colour, segments_3d
+from app.web.scene import line_colour, ring_rows, segments_3d
 from rlpr.regions import RegionConfig, Variant, regions
 
 HIGHLIGHT_COLOUR = (255, 0, 255)
@@ -20,12 +20,8 @@ _OUTLINE_Z, _PIECES_Z = 0.022, 0.05
 
 def outline_rows(variant: Variant, names: tuple[str, ...], config: RegionConfig) -> np.ndarray:
     """(k, 4) robot-frame segments along the outlines of the regions ``names``."""
-    rows = []
-    for region in regions(variant, config):
-        if region.name in names:
-            ring = region.as_array()
-            rows.append(np.column_stack([ring, np.roll(ring, -1, axis=0)]))
-    return np.concatenate(rows) if rows else np.zeros((0, 4))
+    return ring_rows(region.as_array() for region in regions(variant, config)
+                     if region.name in names)
 
 
 class BitHighlight:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -286,9 +287,15 @@ def outline_edges(polygons: tuple[np.ndarray, ...] | list[np.ndarray], z: float)
     Solid, not dashed: software WebGL pays per line piece, and the office's start areas as
     dashes were 150 pieces and ~4 ms of a 30 ms frame, as edges 16 and under 1 ms (docs/web.md,
     "What a frame costs in the browser")."""
-    rings = [np.asarray(polygon, float) for polygon in polygons]
-    rows = [np.column_stack([ring, np.roll(ring, -1, axis=0)]) for ring in rings if len(ring)]
-    return segments_3d(np.concatenate(rows) if rows else np.zeros((0, 4)), z)
+    return segments_3d(ring_rows(polygons), z)
+
+
+def ring_rows(rings: Iterable[np.ndarray]) -> np.ndarray:
+    """(k, 4) rows (x0, y0, x1, y1) along the closed ``rings`` ((n, 2) each), each ring's
+    closing edge included."""
+    arrays = [np.asarray(ring, float) for ring in rings]
+    rows = [np.column_stack([ring, np.roll(ring, -1, axis=0)]) for ring in arrays if len(ring)]
+    return np.concatenate(rows) if rows else np.zeros((0, 4))
 
 
 def trail_segments(trail: np.ndarray, z: float) -> np.ndarray:
