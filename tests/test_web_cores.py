@@ -78,3 +78,21 @@ def test_serve_tunes_only_a_process_that_serves(monkeypatch: pytest.MonkeyPatch,
     assert sys.getswitchinterval() == switch
     if affinity is not None:
         assert os.sched_getaffinity(0) == affinity
+
+
+def test_viser_sends_from_a_uvloop_loop_and_leaves_the_policy_as_it_was() -> None:
+    import asyncio
+
+    import uvloop
+
+    from app.web.main import new_viser_server
+
+    policy = asyncio.get_event_loop_policy()
+    server = new_viser_server()
+    try:
+        loop = server.get_event_loop()
+        assert isinstance(loop, uvloop.Loop)
+        assert loop.is_running()
+        assert asyncio.get_event_loop_policy() is policy
+    finally:
+        server.stop()

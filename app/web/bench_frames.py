@@ -12,8 +12,6 @@ and flat out (``frame_flat_us_total``, ``frame_flat_us_send``).
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 import subprocess
 import sys
@@ -29,6 +27,7 @@ from app.web.commands import Play, SetSpeed
 from app.web.framecost import PARTS
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
+from app.web.main import new_viser_server
 from app.web.scene import configure_viewer
 from app.web.session import Session
 from app.web.settings import WebSettings
@@ -76,8 +75,7 @@ def _session_thread(session: Session) -> threading.Thread | None:
 def _one_run(speed: float | None, seconds: float) -> dict[str, float]:
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
     world = load_world_view("office")
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    server = new_viser_server()
     configure_viewer(server, world.arrays.bounds)
     jobs = JobPool(1)
     hub = SessionHub(server, world, WebSettings(port=0), jobs=jobs)

@@ -53,6 +53,29 @@ def server_config(app: FastAPI) -> uvicorn.Config:
     return uvicorn.Config(app, log_level="warning", lifespan="on", ws_per_message_deflate=False)
 
 
+def new_viser_server(label: str | None = None) -> viser.ViserServer:
+    """viser on a free loopback port, quietly (its banner names its internal port; people must
+    use the public one), its event loop a uvloop one where uvloop is installed (it comes with
+    ``uvicorn[standard]``; not on Windows).
+
+    That loop serialises and sends every tab's frames. One tab at 50 steps/s
+    (``rlpr-lab bench --only frames``), three alternating pairs in one run: 936-1,183 µs of
+    its CPU a frame with uvloop, 1,228-1,345 with asyncio's own loop (docs/web.md). viser
+    makes its loop in its own thread with ``asyncio.new_event_loop()``, which follows the
+    policy; its constructor returns once that loop runs, so the policy is set only meanwhile.
+    """
+    policy = asyncio.get_event_loop_policy()
+    with contextlib.suppress(ImportError):  # where uvloop is not built (Windows)
+        import uvloop
+
+        asyncio.set_event_loop_policy(uvloop.EventLoopPolicy())
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            return viser.ViserServer(host="127.0.0.1", port=0, label=label, verbose=False)
+    finally:
+        asyncio.set_event_loop_policy(policy)
+
+
 def start_context(settings: WebSettings, world: WorldView, storage: Storage | None = None, *,
                   tab_prefix: str = "tab-", job_ids: tuple[int, int] = (1, 1),
                   on_worlds_saved: Callable[[list[str]], object] | None = None) -> WebContext:
@@ -64,9 +87,7 @@ def start_context(settings: WebSettings, world: WorldView, storage: Storage | No
     # A frame painted while its tab closes (between viser closing the connection and the hub
     # closing the session) is dropped by viser, which warns once per tab: expected, harmless.
     warnings.filterwarnings("ignore", message="Queued a .* on a closed connection")
-    # viser always prints a banner with its internal port; people must use the public one.
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, label="RLPR Lab", verbose=False)
+    server = new_viser_server("RLPR Lab")
     configure_viewer(server, world.arrays.bounds)
     _fill_callback_pool(server)
     jobs = JobPool(settings.max_jobs, first_id=job_ids[0], id_step=job_ids[1])
