@@ -77,8 +77,8 @@ def _decode(raw: bytes, decompress: zstandard.ZstdDecompressor) -> list[dict[str
 
 def test_set_props_sends_the_changed_props_in_one_message(
         server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) -> None:
-    node = server.scene.add_line_segments("/rays", np.zeros((1, 2, 3), np.float32), (0, 0, 0),
-                                          thickness=0.04)
+    node = server.scene.add_line_segments("/rays", np.zeros((1, 2, 3), np.float32),
+                                          np.zeros((1, 2, 3), np.uint8), thickness=0.04)
     sent = _sent(node, monkeypatch)
     points = np.arange(7 * 2 * 3, dtype=np.float64).reshape(7, 2, 3)
     colours = np.full((7, 2, 3), 200, np.int64)
@@ -140,7 +140,8 @@ def test_set_pose(server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) ->
 
 
 def test_a_viewer_that_connects_later_sees_the_updates(server: viser.ViserServer) -> None:
-    node = server.scene.add_line_segments("/rays", np.zeros((1, 2, 3), np.float32), (0, 0, 0))
+    node = server.scene.add_line_segments("/rays", np.zeros((1, 2, 3), np.float32),
+                                          np.zeros((1, 2, 3), np.uint8))
     robot = server.scene.add_frame("/robot", show_axes=False)
     set_props(node, points=np.full((2, 2, 3), 3.0), colors=np.full((2, 2, 3), 9))
     set_props(node, points=np.full((2, 2, 3), 4.0), colors=np.full((2, 2, 3), 9))
@@ -156,3 +157,38 @@ def test_a_viewer_that_connects_later_sees_the_updates(server: viser.ViserServer
     positions = [m["position"] for m in messages if m["type"] == "SetPositionMessage"
                  and m["name"] == "/robot"]
     assert positions[-1] == [1.0, 2.0, 0.0]
+
+
+@pytest.mark.parametrize("first, later", [((0, 0, 0), np.zeros((2, 2, 3), np.uint8)),
+                                          (np.zeros((2, 2, 3), np.uint8), (10, 20, 30))])
+def test_a_line_node_keeps_the_kind_of_colours_it_was_made_with(
+        server: viser.ViserServer, first: Any, later: Any) -> None:
+    # viser's client keeps the line shader compiled for the first kind: one colour, then per
+    # segment, drew every segment white
+    points = np.zeros((2, 2, 3), np.float32)
+    node = server.scene.add_line_segments("/lines", points, first)
+    with pytest.raises(ValueError, match="/lines: created with"):
+        set_props(node, colors=later)
+    assert set_props(node, colors=(1, 2, 3) if isinstance(first, tuple) else first + 1)
+
+
+def test_the_landmark_scans_are_made_with_per_segment_colours(
+        server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.web.overlays import PerceptionView
+    from sim.simulator import Observation
+
+    sent: list[_messages.Message] = []
+    queue = server.scene._queue_scene_message
+    monkeypatch.setattr(server.scene, "_queue_scene_message",
+                        lambda message: (sent.append(message), queue(message))[1])
+    view = PerceptionView(server.scene)
+    obs = Observation(landmarks=np.array([3, -1]), lines_robot=np.zeros((0, 4)),
+                      lines_world=np.zeros((0, 4)), ray_ends=np.array([[1.0, 0.0], [0.0, 1.0]]),
+                      ray_walls=np.array([5, -1]), ray_dropped=np.array([False, False]))
+    view.show((0.0, 0.0, 0.0), obs)
+    (made,) = [m for m in sent if isinstance(m, _messages.LineSegmentsMessage)
+               and m.name == "/perception/rays"]
+    assert made.props.colors.ndim == 3
+    (update,) = [m for m in sent if isinstance(m, _messages.SceneNodeUpdateMessage)
+                 and m.name == "/perception/rays"]
+    assert update.updates["colors"].shape == (2, 2, 3)

@@ -45,6 +45,8 @@ def set_props(handle: Any, **values: Any) -> bool:
         current = getattr(props, name)
         if isinstance(current, np.ndarray):
             array = np.asarray(value, dtype=current.dtype)
+            if name == "colors" and isinstance(props, _messages.LineSegmentsProps):
+                _check_line_colours(impl.name, current, array)
             if array.shape == current.shape and np.array_equal(array, current):
                 continue
             setattr(props, name, array.copy())  # the stored copy; the message sends `array`
@@ -60,6 +62,22 @@ def set_props(handle: Any, **values: Any) -> bool:
         return False
     impl.api._queue_scene_message(_messages.SceneNodeUpdateMessage(impl.name, updates))
     return True
+
+
+def _check_line_colours(name: str, current: np.ndarray, new: np.ndarray) -> None:
+    """A line node keeps the kind of colours it was created with: one colour, shape (3,), or
+    one per segment end, (n, 2, 3). viser's client (1.1.1) builds the node's line material with
+    three.js's ``vertexColors`` set for the one kind; given the other later, it flips the flag
+    on the material it has, and three.js keeps the shader already compiled for it. A node made
+    with one colour and then given per-segment ones drew every segment in the material's white
+    (the landmark scans came out pale, in some page loads and not others: whether a frame was
+    drawn between the two). Raised here, the mistake is found by any test that paints."""
+    if (current.shape == (3,)) != (new.shape == (3,)):
+        kinds = "one colour" if current.shape == (3,) else "per-segment colours"
+        raise ValueError(
+            f"{name}: created with {kinds}, so its colours must stay of that kind (shape "
+            f"{'(3,)' if current.shape == (3,) else '(n, 2, 3)'}), got shape {new.shape}: "
+            "viser's client would keep the line shader compiled for the first kind")
 
 
 def set_pose(handle: Any, position: tuple[float, float, float],

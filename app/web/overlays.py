@@ -80,8 +80,10 @@ class PerceptionView:
         self._pieces = scene.add_line_segments(
             "/perception/pieces", empty, line_colour(PIECE_COLOUR), thickness=0.035,
             visible=False)
+        # per-segment colours from the start: a line node cannot switch kinds (nodes.set_props)
         self._rays = scene.add_line_segments(
-            "/perception/rays", empty, (0, 0, 0), thickness=0.04, visible=False)
+            "/perception/rays", empty, np.zeros((1, 2, 3), np.uint8), thickness=0.04,
+            visible=False)
         self.drawn_pieces = 0  # detected pieces in the last frame (what tests check)
 
     def show(self, pose: tuple[float, float, float], obs: Observation | None,
