@@ -80,19 +80,26 @@ def test_serve_tunes_only_a_process_that_serves(monkeypatch: pytest.MonkeyPatch,
         assert os.sched_getaffinity(0) == affinity
 
 
-def test_viser_sends_from_a_uvloop_loop_and_leaves_the_policy_as_it_was() -> None:
+def test_viser_runs_on_asyncios_own_loop_even_under_uvloops_policy() -> None:
+    # viser sets asyncio Events from the painting threads, which only asyncio's loop tolerates
     import asyncio
 
     import uvloop
 
     from app.web.main import new_viser_server
 
-    policy = asyncio.get_event_loop_policy()
-    server = new_viser_server()
+    before = asyncio.get_event_loop_policy()
+    uvloop_policy = uvloop.EventLoopPolicy()
+    asyncio.set_event_loop_policy(uvloop_policy)  # what uvicorn before 0.36 did
     try:
-        loop = server.get_event_loop()
-        assert isinstance(loop, uvloop.Loop)
-        assert loop.is_running()
-        assert asyncio.get_event_loop_policy() is policy
+        server = new_viser_server()
+        try:
+            loop = server.get_event_loop()
+            assert loop.is_running()
+            assert not isinstance(loop, uvloop.Loop)
+            assert isinstance(loop, asyncio.SelectorEventLoop)
+            assert asyncio.get_event_loop_policy() is uvloop_policy
+        finally:
+            server.stop()
     finally:
-        server.stop()
+        asyncio.set_event_loop_policy(before)

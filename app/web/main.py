@@ -55,20 +55,20 @@ def server_config(app: FastAPI) -> uvicorn.Config:
 
 def new_viser_server(label: str | None = None) -> viser.ViserServer:
     """viser on a free loopback port, quietly (its banner names its internal port; people must
-    use the public one), its event loop a uvloop one where uvloop is installed (it comes with
-    ``uvicorn[standard]``; not on Windows).
+    use the public one), its event loop always asyncio's own, never uvloop.
 
-    That loop serialises and sends every tab's frames. One tab at 50 steps/s
-    (``rlpr-lab bench --only frames``), three alternating pairs in one run: 936-1,183 µs of
-    its CPU a frame with uvloop, 1,228-1,345 with asyncio's own loop (docs/web.md). viser
-    makes its loop in its own thread with ``asyncio.new_event_loop()``, which follows the
-    policy; its constructor returns once that loop runs, so the policy is set only meanwhile.
+    viser 1.1.1 sets an ``asyncio.Event`` from the threads that queue its messages
+    (``AsyncMessageBuffer.push``: our painting threads). asyncio's pure-Python loop puts up
+    with that; on uvloop the waiter's wake-up is scheduled on libuv from a foreign thread,
+    which libuv does not allow. Tried in the seventh session: viser's loop on uvloop cost
+    15-25 % less CPU per frame, and the first CI run logged "deque mutated during iteration"
+    from that ``Event.set`` in a painting thread (docs/web.md). uvicorn before 0.36 set
+    uvloop's policy for the whole process, and viser makes its loop under the policy in force,
+    so asyncio's default policy is in force while viser's constructor starts its loop (it
+    returns once the loop runs); the old policy is put back after.
     """
     policy = asyncio.get_event_loop_policy()
-    with contextlib.suppress(ImportError):  # where uvloop is not built (Windows)
-        import uvloop
-
-        asyncio.set_event_loop_policy(uvloop.EventLoopPolicy())
+    asyncio.set_event_loop_policy(asyncio.DefaultEventLoopPolicy())
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             return viser.ViserServer(host="127.0.0.1", port=0, label=label, verbose=False)
