@@ -27,7 +27,7 @@ from app.api import ApiState, BodyLimit, add_error_handlers, routers
 from app.api.deps import is_loopback
 from app.api.guard import HostGuard, served_hosts
 from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
-from app.web import api
+from app.web import api, viserfix
 from app.web.access import ViewerAccess
 from app.web.context import WebContext
 from app.web.cores import tune_interpreter
@@ -67,6 +67,7 @@ def new_viser_server(label: str | None = None) -> viser.ViserServer:
     so asyncio's default policy is in force while viser's constructor starts its loop (it
     returns once the loop runs); the old policy is put back after.
     """
+    viserfix.install()  # its buffers' event, set from our threads (app/web/viserfix.py)
     policy = asyncio.get_event_loop_policy()
     asyncio.set_event_loop_policy(asyncio.DefaultEventLoopPolicy())
     try:
