@@ -25,7 +25,7 @@ def loop() -> Iterator[asyncio.AbstractEventLoop]:
 
 
 def _waiter(loop: asyncio.AbstractEventLoop, event: asyncio.Event) -> threading.Event:
-    woke = threading.Event()
+    woke, before = threading.Event(), len(event._waiters)
 
     async def wait() -> None:
         await event.wait()
@@ -33,7 +33,7 @@ def _waiter(loop: asyncio.AbstractEventLoop, event: asyncio.Event) -> threading.
 
     asyncio.run_coroutine_threadsafe(wait(), loop)
     for _ in range(500):  # until its future is among the event's waiters
-        if event._waiters:
+        if len(event._waiters) > before:
             return woke
         threading.Event().wait(0.01)
     raise AssertionError("the waiter did not start")
@@ -73,3 +73,17 @@ def test_viser_buffers_get_the_event_and_a_push_from_a_thread_still_wakes_the_lo
     assert not woke.wait(0.3)
     buffer.atomic_end()
     assert woke.wait(5)
+
+
+def test_every_window_loop_waiting_on_a_shared_buffer_wakes_and_closing_wakes_them_too(
+        loop: asyncio.AbstractEventLoop) -> None:
+    # the broadcast buffer: one event, one waiter per connected tab
+    install()
+    buffer = AsyncMessageBuffer(loop, persistent_messages=True)
+    woken = [_waiter(loop, buffer.message_event) for _ in range(3)]
+    buffer.push(_messages.RemoveSceneNodeMessage(name="/nothing"))
+    assert all(w.wait(5) for w in woken)
+    buffer.message_event.clear()
+    parked = _waiter(loop, buffer.message_event)
+    buffer.set_done()  # a closing connection: its generator must not stay parked
+    assert parked.wait(5)
