@@ -41,7 +41,7 @@ def _waiter(loop: asyncio.AbstractEventLoop, event: asyncio.Event) -> threading.
 
 def test_a_set_from_another_thread_only_marks_the_event(
         loop: asyncio.AbstractEventLoop) -> None:
-    event = asyncio.run_coroutine_threadsafe(_make(loop), loop).result(5)
+    event = LoopBoundEvent(loop)
     woke = _waiter(loop, event)
     (future,) = event._waiters
     event.set()  # this thread: viser's push, before its call_soon_threadsafe
@@ -50,10 +50,6 @@ def test_a_set_from_another_thread_only_marks_the_event(
     assert not woke.wait(0.2)
     loop.call_soon_threadsafe(event.set)  # what viser does next
     assert woke.wait(5)
-
-
-async def _make(loop: asyncio.AbstractEventLoop) -> LoopBoundEvent:
-    return LoopBoundEvent(loop)
 
 
 def test_viser_buffers_get_the_event_and_a_push_from_a_thread_still_wakes_the_loop(

@@ -72,12 +72,13 @@ def _check_line_colours(name: str, current: np.ndarray, new: np.ndarray) -> None
     with one colour and then given per-segment ones drew every segment in the material's white
     (the landmark scans came out pale, in some page loads and not others: whether a frame was
     drawn between the two). Raised here, the mistake is found by any test that paints."""
-    if (current.shape == (3,)) != (new.shape == (3,)):
-        kinds = "one colour" if current.shape == (3,) else "per-segment colours"
+    single = current.shape == (3,)
+    if single != (new.shape == (3,)):
+        kind, shape = ("one colour", "(3,)") if single else ("per-segment colours", "(n, 2, 3)")
         raise ValueError(
-            f"{name}: created with {kinds}, so its colours must stay of that kind (shape "
-            f"{'(3,)' if current.shape == (3,) else '(n, 2, 3)'}), got shape {new.shape}: "
-            "viser's client would keep the line shader compiled for the first kind")
+            f"{name}: created with {kind}, so its colours must stay of that kind (shape "
+            f"{shape}), got shape {new.shape}: viser's client would keep the line shader "
+            "compiled for the first kind")
 
 
 def set_pose(handle: Any, position: tuple[float, float, float],
