@@ -1,17 +1,59 @@
 // Inlined at the top of viser's client page by app/web/viewer.py, before viser's own script.
+// Two changes to how viser's canvas is drawn, both for software WebGL (SwiftShader, llvmpipe:
+// no GPU, as in the browser tests, in virtual machines and on many classroom machines), where
+// every pixel of every frame is computed on the CPU (docs/web.md, "What a frame costs in the
+// browser"). `window.rlprViewer` is for tests.
 //
-// viser draws its background-image quad over the whole canvas in every frame, even when no
-// background image is set: its fragment shader then discards every pixel. In software WebGL
-// (SwiftShader: no GPU, as in the browser tests and on many classroom machines) that quad
-// alone cost ~3.5 ms of a 20-25 ms frame (docs/web.md, "What a frame costs in the browser").
-// RLPR Lab never sets a background image, but the quad is hidden only while it has nothing
-// to show, so one set by viser still shows.
+// 1. Multisampling. viser's canvas asks for an antialiased (MSAA x4) context. In software
+//    WebGL that stores and resolves four samples per pixel: with it a page learning flat out
+//    drew 10-12 frames a second here, without it 15-19, and the slider's median latency at the
+//    default speed fell by a fifth. viser draws its lines with an antialiased fringe of their
+//    own and its labels as SDF text, so only mesh edges (the robot, the regions) lose their
+//    smoothing. With a GPU, the context keeps MSAA.
 //
-// three.js announces every renderer it creates to window.__THREE_DEVTOOLS__ (its devtools
-// hook): the render of each frame first checks the quad. `window.rlprViewer` is for tests.
+// 2. viser draws its background-image quad over the whole canvas in every frame, even when no
+//    background image is set: its fragment shader then discards every pixel. In software WebGL
+//    that quad alone cost ~3.5 ms of a 20-25 ms frame. RLPR Lab never sets a background image,
+//    but the quad is hidden only while it has nothing to show, so one set by viser still shows.
+//    three.js announces every renderer it creates to window.__THREE_DEVTOOLS__ (its devtools
+//    hook): the render of each frame first checks the quad.
 (() => {
   "use strict";
-  const state = (window.rlprViewer = { renderer: null, backgroundQuad: null });
+  const state = (window.rlprViewer = {
+    renderer: null, backgroundQuad: null, webglRenderer: undefined, softwareWebGL: undefined,
+  });
+
+  // --- 1. no multisampling in software WebGL ---------------------------------------------
+  const SOFTWARE_RENDERERS = /SwiftShader|llvmpipe|softpipe|lavapipe|Software Rasterizer|Microsoft Basic Render/i;
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  const isSoftwareWebGL = () => {
+    if (state.softwareWebGL === undefined) {
+      let name = null;
+      try {
+        const gl = getContext.call(document.createElement("canvas"), "webgl");
+        if (gl !== null) {
+          const info = gl.getExtension("WEBGL_debug_renderer_info");
+          name = String(gl.getParameter(info !== null ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+          const lose = gl.getExtension("WEBGL_lose_context");
+          if (lose !== null) lose.loseContext();
+        }
+      } catch (error) {
+        name = null;
+      }
+      state.webglRenderer = name;
+      state.softwareWebGL = name !== null && SOFTWARE_RENDERERS.test(name);
+    }
+    return state.softwareWebGL;
+  };
+  HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
+    if ((kind === "webgl2" || kind === "webgl") && attributes && attributes.antialias
+        && isSoftwareWebGL()) {
+      attributes = { ...attributes, antialias: false };
+    }
+    return getContext.call(this, kind, attributes);
+  };
+
+  // --- 2. viser's background quad only with a background ---------------------------------
   const isBackgroundQuad = (object) => {
     const uniforms = object.isMesh && object.material && object.material.uniforms;
     return Boolean(uniforms && uniforms.colorMap && uniforms.depthMap && uniforms.enabled);

@@ -273,6 +273,41 @@ def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: L
                for ms, total in zip(times.server, times.total, strict=True)), times
 
 
+_CONTEXT = ("() => { const v = window.rlprViewer; return v.renderer && {software: v.softwareWebGL, "
+            "name: v.webglRenderer, "
+            "antialias: v.renderer.getContext().getContextAttributes().antialias}; }")
+
+
+def test_software_webgl_draws_without_multisampling(
+    live_app: LiveApp, browser: BrowserContext
+) -> None:
+    """In software WebGL (SwiftShader here) four samples a pixel cost a third of a frame:
+    ``static/viewer-hooks.js`` asks for the canvas's context without MSAA."""
+    page, _ = open_viewer(browser, live_app)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
+    context = frame.evaluate(_CONTEXT)
+    assert "SwiftShader" in context["name"], context
+    assert context["software"] is True and context["antialias"] is False, context
+
+
+def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -> None:
+    # the probe's renderer name is all that tells a GPU from software WebGL: report one
+    browser.add_init_script("""(() => {
+      const getParameter = WebGLRenderingContext.prototype.getParameter;
+      WebGLRenderingContext.prototype.getParameter = function (name) {
+        return name === 0x9246 ? "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, OpenGL 4.5)"
+                               : getParameter.call(this, name);
+      };
+    })();""")
+    page, _ = open_viewer(browser, live_app)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
+    context = frame.evaluate(_CONTEXT)
+    assert context == {"software": False, "name": "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, "
+                       "OpenGL 4.5)", "antialias": True}
+
+
 _QUAD = ("() => { const q = window.rlprViewer.backgroundQuad; "
          "return q && {visible: q.visible, enabled: q.material.uniforms.enabled.value}; }")
 
