@@ -42,7 +42,10 @@ def _browser(playwright: Any, profile: str) -> Any:
 # Installed once in the viewer's document: after ``__lat.expect`` is set, the first input event
 # starts a requestAnimationFrame watch for that text; ``shown`` is the start of the frame *after*
 # the first one that contains it, i.e. the frame with the new value has been produced (the
-# conservative end: it includes that frame's render and compositing). Times are epoch ms.
+# conservative end: it includes that frame's render and compositing). Times are epoch ms. The
+# watch reads ``textContent``: ``innerText`` forced a layout of the whole page in every frame
+# (median 3.6 ms flat out, up to 23 ms), the probe's own work on the page's busy main thread.
+# (Before each move the bench checks that the text is nowhere in the document, hidden or not.)
 _LATENCY_PROBE = """() => {
   const lat = window.__lat = {};
   const now = () => performance.timeOrigin + performance.now();
@@ -50,7 +53,7 @@ _LATENCY_PROBE = """() => {
     if (!lat.expect || lat.watching) return;
     lat.watching = true;
     const look = () => {
-      if (document.body.innerText.includes(lat.expect)) {
+      if (document.body.textContent.includes(lat.expect)) {
         requestAnimationFrame(() => { lat.shown = now(); });
         return;
       }
@@ -130,7 +133,7 @@ def slider_latency(url: str, trials: int, speed: float | None = None) -> SliderT
         for k in range(trials):
             rho = 10 + k % 20  # never the value already shown
             box.select_text()
-            frame.evaluate("(text) => { if (document.body.innerText.includes(text)) "
+            frame.evaluate("(text) => { if (document.body.textContent.includes(text)) "
                            "throw new Error(`already on the page: ${text}`); "
                            "const l = window.__lat; l.watching = false; "
                            "delete l.shown; l.expect = text; }", f"rho {rho} ·")
