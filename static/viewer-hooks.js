@@ -37,8 +37,8 @@
           const lose = gl.getExtension("WEBGL_lose_context");
           if (lose !== null) lose.loseContext();
         }
-      } catch (error) {
-        name = null;
+      } catch {
+        // no WebGL to ask: nothing is changed
       }
       state.webglRenderer = name;
       state.softwareWebGL = name !== null && SOFTWARE_RENDERERS.test(name);

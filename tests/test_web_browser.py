@@ -278,15 +278,20 @@ _CONTEXT = ("() => { const v = window.rlprViewer; return v.renderer && {software
             "antialias: v.renderer.getContext().getContextAttributes().antialias}; }")
 
 
+def _canvas_context(browser: BrowserContext, live: LiveApp) -> Any:
+    """What the viewer's hooks decided about its WebGL renderer, and the canvas's MSAA."""
+    page, _ = open_viewer(browser, live)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
+    return frame.evaluate(_CONTEXT)
+
+
 def test_software_webgl_draws_without_multisampling(
     live_app: LiveApp, browser: BrowserContext
 ) -> None:
     """In software WebGL (SwiftShader here) four samples a pixel cost a third of a frame:
     ``static/viewer-hooks.js`` asks for the canvas's context without MSAA."""
-    page, _ = open_viewer(browser, live_app)
-    frame = next(f for f in page.frames if "/viewer" in f.url)
-    frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
-    context = frame.evaluate(_CONTEXT)
+    context = _canvas_context(browser, live_app)
     assert "SwiftShader" in context["name"], context
     assert context["software"] is True and context["antialias"] is False, context
 
@@ -300,10 +305,7 @@ def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -
                                : getParameter.call(this, name);
       };
     })();""")
-    page, _ = open_viewer(browser, live_app)
-    frame = next(f for f in page.frames if "/viewer" in f.url)
-    frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
-    context = frame.evaluate(_CONTEXT)
+    context = _canvas_context(browser, live_app)
     assert context == {"software": False, "name": "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, "
                        "OpenGL 4.5)", "antialias": True}
 
