@@ -13,6 +13,8 @@ KEYS = {"sim_steps_per_s", "sim_noisy_steps_per_s", "reference_steps_per_s", "re
         "env_steps_per_s", "train_steps_per_s", "train_40k_seconds_extrapolated"}
 FRAME_KEYS = {"frame_us_robot", "frame_us_rays", "frame_us_pieces", "frame_us_regions",
               "frame_us_status", "frame_us_send", "frame_us_total", "frames_per_s"}
+CHURN_KEYS = {"churn_steady_max_gap_ms", "churn_leave_max_gap_ms", "churn_leave_fps",
+              "churn_join_max_gap_ms"}
 
 
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
@@ -22,10 +24,11 @@ def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
                  *[f"--only={name}" for name in BENCHMARKS if name not in ("web", "soak")]]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     figures = json.loads(lines[-1])
-    assert set(figures) >= KEYS | FRAME_KEYS
-    for key in FRAME_KEYS:  # issue 13: where a frame's server time goes
+    assert set(figures) >= KEYS | FRAME_KEYS | CHURN_KEYS
+    for key in FRAME_KEYS | CHURN_KEYS:  # issue 13: where a frame's server time goes; churn
         assert figures[key] > 0, key
-    single = {name for name in BENCHMARKS if name not in ("train", "web", "frames", "soak")}
+    single = {name for name in BENCHMARKS
+              if name not in ("train", "web", "frames", "soak", "churn")}
     assert single <= set(figures)
     for key in KEYS:
         assert isinstance(figures[key], float) and figures[key] > 0, key

@@ -76,6 +76,10 @@ BENCHMARKS: dict[str, Benchmark] = {
         _web("soak", ("httpx",)),
         "", "web visualiser, 10 minutes of tabs joining and leaving (--workers 2): errors in "
         "the server log, memory growth, sessions left, threads and open files"),
+    "churn": Benchmark(
+        _web("bench_churn", ("httpx",)),
+        "", "web visualiser, 20 tabs on one process: the longest wait for a frame of the tabs "
+        "that stay while 10 leave at once, then while 10 join (median over those tabs)"),
     "frames": Benchmark(
         _web("bench_frames", ("httpx",)),
         "", "web visualiser: server microseconds per frame of each view (robot, trail, rays, "
