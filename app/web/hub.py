@@ -9,7 +9,6 @@ tab that enters the presenter token, gets the controls; the others watch.
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import logging
 import secrets
@@ -92,6 +91,8 @@ class SessionHub:
         self._seeds = itertools.count(settings.seed)
         self.clock = FrameClock(settings.frame_rate)  # fair turns, one rate for all sessions
         self._setup = ThreadPoolExecutor(1, thread_name_prefix="tab-setup")  # in order
+        self._setup_queued = 0  # steps submitted to it and not finished
+        self._release_due = False  # a tab's session was closed since the last release_memory
         self._panels: dict[int, _Controls] = {}  # per client, per-tab mode or presenter
         self._viewer_widgets: dict[int, list[_Removable]] = {}
         self._canvases: dict[int, CanvasFit] = {}  # per client: its camera fitted to its canvas
@@ -236,9 +237,29 @@ class SessionHub:
                 step(client)
             except Exception:
                 log.exception("client %s: %s failed", client.client_id, step.__name__)
+            finally:
+                self._after_setup_step()
 
-        with contextlib.suppress(RuntimeError):  # the hub has closed
+        with self._lock:
+            self._setup_queued += 1
+        try:
             self._setup.submit(run)
+        except RuntimeError:  # the hub has closed
+            with self._lock:
+                self._setup_queued -= 1
+
+    def _after_setup_step(self) -> None:
+        """Give the memory of closed tabs back once the setup thread has nothing more queued:
+        when a class leaves (or reloads) at once, one full collection after the last tab
+        instead of one per tab, each of which holds the GIL and stalls every tab still open
+        (app.web.memory; docs/web.md, "Tabs leaving")."""
+        with self._lock:
+            self._setup_queued -= 1
+            release = self._release_due and self._setup_queued == 0
+            if release:
+                self._release_due = False
+        if release:
+            release_memory()
 
     def _disconnect_tab(self, client: viser.ClientHandle) -> None:
         session_id = f"{self._tab_prefix}{client.client_id}"
@@ -252,7 +273,8 @@ class SessionHub:
             if self._on_session_closed is not None:
                 self._on_session_closed(session.id)
             del session
-            release_memory()
+            with self._lock:
+                self._release_due = True  # after the last queued setup step
 
     # --- per-tab mode ------------------------------------------------------------------
     def _connect_tab(self, client: viser.ClientHandle) -> None:

@@ -34,6 +34,7 @@ from app.web.cores import tune_interpreter
 from app.web.editor import attach_editor
 from app.web.hub import SessionHub
 from app.web.jobs import JobPool
+from app.web.memory import freeze_startup_heap
 from app.web.scene import configure_viewer
 from app.web.settings import WebSettings
 from app.web.viewer import viewer_router
@@ -109,8 +110,11 @@ def start_context(settings: WebSettings, world: WorldView, storage: Storage | No
                   on_saved=worlds_saved,
                   write_token=settings.api_token,
                   read_only=settings.api_token is None and not is_loopback(settings.host))
-    return WebContext(settings=settings, world=world, viser_server=server, hub=hub, jobs=jobs,
-                      storage=storage, editors=editors)
+    context = WebContext(settings=settings, world=world, viser_server=server, hub=hub,
+                         jobs=jobs, storage=storage, editors=editors)
+    if settings.tune_process:  # serving, and ready: full collections skip all this from now
+        freeze_startup_heap()
+    return context
 
 
 def _fill_callback_pool(server: viser.ViserServer) -> None:
