@@ -45,13 +45,17 @@ def test_robot_frame_has_y_along_the_heading_and_x_to_the_right(theta: float) ->
     np.testing.assert_allclose(right, [math.sin(theta), -math.cos(theta), 0.0], atol=1e-12)
 
 
-def test_polygon_mesh_covers_a_concave_polygon_exactly() -> None:
-    l_shape = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=float)
+@pytest.mark.parametrize("order", [1, -1], ids=["counter-clockwise", "clockwise"])
+def test_polygon_mesh_covers_a_concave_polygon_exactly_facing_up(order: int) -> None:
+    l_shape = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=float)[::order]
     vertices, faces = polygon_mesh(l_shape, z=0.2)
     corners = vertices[faces][:, :, :2].astype(float)
     a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
     ab, ac = b - a, c - a
-    areas = np.abs(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / 2
+    areas = (ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]) / 2
+    # every triangle counter-clockwise from above: the meshes are one-sided (side="front")
+    # and seen from above, so a clockwise one would not be drawn
+    assert np.all(areas > 0)
     assert areas.sum() == pytest.approx(4 + 2)
     assert np.all(vertices[:, 2] == np.float32(0.2))
 

@@ -184,7 +184,7 @@ class EditorScene:
               opacity: float) -> viser.MeshHandle:
         vertices, faces = polygon_mesh(np.asarray(polygon, dtype=np.float64), z)
         return self._scene.add_mesh_simple(name, vertices, faces, color=colour,
-                                           opacity=opacity, side="double", cast_shadow=False,
+                                           opacity=opacity, side="front", cast_shadow=False,
                                            receive_shadow=False)
 
     def _region_props(self, polygon: Polygon, z: float, red: bool,

@@ -145,7 +145,7 @@ class RegionsView:
             vertices, faces = polygon_mesh(region.as_array(), z)
             mesh = self._scene.add_mesh_simple(
                 f"/robot/rlpr/{region.name}", vertices, faces, color=colour, opacity=opacity,
-                side="double", cast_shadow=False, receive_shadow=False, visible=self.visible)
+                side="front", cast_shadow=False, receive_shadow=False, visible=self.visible)
             self._meshes[region.name] = mesh
             self._nodes.append(mesh)
             centre = region.as_array().mean(axis=0)
@@ -264,7 +264,7 @@ class QMapView:
             "/teaching/q_map", square, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1)),
             batched_positions=positions.astype(np.float32),
-            batched_colors=map_colours(q_map, quantity), opacity=0.55, side="double",
+            batched_colors=map_colours(q_map, quantity), opacity=0.55, side="front",
             cast_shadow=False, receive_shadow=False, lod="off")
         self._map = q_map
 

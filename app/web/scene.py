@@ -69,10 +69,17 @@ def robot_wxyz(theta: float) -> tuple[float, float, float, float]:
 
 
 def polygon_mesh(polygon: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (3 per triangle, float32) and faces of a simple polygon, at height ``z``."""
+    """Vertices (3 per triangle, float32) and faces of a simple polygon, at height ``z``; every
+    triangle counter-clockwise seen from above, so that a one-sided material (``side="front"``)
+    shows it to the camera. A translucent two-sided mesh costs three.js two draws (back
+    faces, then front faces), and in software WebGL a draw costs ~0.4 ms whatever it covers
+    (docs/web.md, "What a frame costs in the browser")."""
     triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(polygon))
-    corners = [np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)]
-    flat = np.concatenate(corners).reshape(-1, 2)
+    corners = np.array([np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)])
+    ab, ac = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    clockwise = ab[:, 0] * ac[:, 1] < ab[:, 1] * ac[:, 0]
+    corners[clockwise] = corners[clockwise][:, ::-1]
+    flat = corners.reshape(-1, 2)
     vertices = np.column_stack([flat, np.full(len(flat), z)]).astype(np.float32)
     faces = np.arange(len(flat), dtype=np.uint32).reshape(-1, 3)
     return vertices, faces
@@ -181,7 +188,7 @@ class WorldScene:
                 thickness_units="screen"))
         vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
         add(self._scene.add_mesh_simple(
-            "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="double",
+            "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="front",
             cast_shadow=False, receive_shadow=False,
         ))
         points = np.zeros((len(arrays.walls), 2, 3), dtype=np.float32)
