@@ -75,7 +75,8 @@ def polygon_mesh(polygon: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]
     faces, then front faces), and in software WebGL a draw costs ~0.4 ms whatever it covers
     (docs/web.md, "What a frame costs in the browser")."""
     triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(polygon))
-    corners = np.array([np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)])
+    corners = np.array([np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)],
+                       dtype=np.float64).reshape(-1, 3, 2)
     ab, ac = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
     clockwise = ab[:, 0] * ac[:, 1] < ab[:, 1] * ac[:, 0]
     corners[clockwise] = corners[clockwise][:, ::-1]
