@@ -118,14 +118,24 @@ def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
 
 
 class RegionsView:
-    """R1..R13 (or the split variant) under ``/robot``, lit by the current psi_r."""
+    """R1..R13 (or the split variant) under ``/robot``, lit by the current psi_r.
+
+    The regions are drawn as four meshes, not one each: the near regions and the ring
+    regions, each split into the lit and the dark ones (their colour and opacity), and a
+    change of psi_r moves regions between the lit and the dark mesh of their kind. In
+    software WebGL a draw call costs 0.1-0.4 ms whatever it covers, and 13 regions were 13 of
+    the scene's 35 (docs/web.md, "What a frame costs in the browser"). The regions do not
+    overlap within a kind, so one mesh draws the same picture as its regions one by one.
+    """
 
     def __init__(self, scene: viser.SceneApi, variant: Variant, box_half_size: float,
                  near_depth: float) -> None:
         self._scene = scene
         self._config = self._region_config(box_half_size, near_depth)
         self._nodes: list[viser.SceneNodeHandle] = []
-        self._meshes: dict[str, viser.MeshHandle] = {}
+        self._shapes: dict[str, np.ndarray] = {}  # per region: its triangles' vertices
+        self._groups: dict[tuple[bool, bool], viser.MeshHandle] = {}  # (near, lit) -> mesh
+        self._members: dict[tuple[bool, bool], tuple[str, ...]] = {}  # what each one draws
         self._lit: set[str] | None = None
         self._shown: tuple[Variant, int] | None = None  # what the last show() drew
         self._edges_on: list[int] | None = None
@@ -133,27 +143,42 @@ class RegionsView:
         self.labels = True
         self.variant: Variant = variant
         self._build(variant)
+        self._config = self._region_config(self._config.box_half_size, near_depth)
+        self._build(self.variant)
+        self._shown = None
 
     def _build(self, variant: Variant) -> None:
         for node in self._nodes:
             node.remove()
-        self._nodes, self._meshes, self._lit, self._edges_on = [], {}, None, None
+        self._nodes, self._shapes, self._groups, self._members = [], {}, {}, {}
+        self._lit, self._edges_on = None, None
         self.variant = variant
+        labels = []
         for region in regions(variant, self._config):
             near = region.kind == "near"
-            (colour, opacity), z = (NEAR_OFF if near else RING_OFF), (_NEAR_Z if near else _RING_Z)
-            vertices, faces = polygon_mesh(region.as_array(), z)
-            mesh = self._scene.add_mesh_simple(
-                f"/robot/rlpr/{region.name}", vertices, faces, color=colour, opacity=opacity,
-                side="front", cast_shadow=False, receive_shadow=False, visible=self.visible)
-            self._meshes[region.name] = mesh
-            self._nodes.append(mesh)
+            self._shapes[region.name], _ = polygon_mesh(region.as_array(),
+                                                        _NEAR_Z if near else _RING_Z)
             centre = region.as_array().mean(axis=0)
-            self._nodes.append(self._scene.add_label(
+            labels.append(self._scene.add_label(
                 f"/robot/rlpr/label/{region.name}", region.name,
                 position=(float(centre[0]), float(centre[1]), 0.06),
                 font_screen_scale=0.6 if near else 0.75, anchor="center-center",
                 visible=self.visible and self.labels))
+        for near in (False, True):
+            names = tuple(n for n in self._shapes if (n in NEAR) is near)
+            for lit in (False, True):
+                colour, opacity = ((NEAR_ON if lit else NEAR_OFF) if near
+                                   else (RING_ON if lit else RING_OFF))
+                members = () if lit else names
+                vertices = self._vertices(members or names[:1])  # viser needs a mesh
+                mesh = self._scene.add_mesh_simple(
+                    f"/robot/rlpr/{'near' if near else 'ring'}_{'lit' if lit else 'dark'}",
+                    vertices, np.arange(len(vertices), dtype=np.uint32).reshape(-1, 3),
+                    color=colour, opacity=opacity, side="front", cast_shadow=False,
+                    receive_shadow=False, visible=self.visible and bool(members))
+                self._groups[near, lit], self._members[near, lit] = mesh, members
+                self._nodes.append(mesh)
+        self._nodes += labels
         self._edges = boundary_segments(variant, self._config)
         self._nodes.append(self._scene.add_line_segments(
             "/robot/rlpr/edges", segments_3d(self._edges, _EDGE_Z), line_colour(EDGE_OFF),
@@ -162,6 +187,63 @@ class RegionsView:
             "/robot/rlpr/edges_on", segments_3d(self._edges[:1], _EDGE_Z + 0.002),
             line_colour(EDGE_ON), thickness=0.05, visible=False)
         self._nodes.append(self._edge_lit)
+
+    def _vertices(self, names: tuple[str, ...]) -> np.ndarray:
+        return np.concatenate([self._shapes[name] for name in names])
+
+    def set_visible(self, visible: bool, labels: bool) -> None:
+        if (visible, labels) == (self.visible, self.labels):
+            return
+        self.visible, self.labels = visible, labels
+        groups = {id(mesh): key for key, mesh in self._groups.items()}
+        for node in self._nodes:
+            if id(node) in groups:
+                node.visible = visible and bool(self._members[groups[id(node)]])
+            elif isinstance(node, viser.LabelHandle):
+                node.visible = visible and labels
+            else:
+                node.visible = visible
+        self._edges_on = None  # redo the lit edges
+        self._shown = None
+
+    def show(self, variant: Variant, rlpr: int) -> None:
+        if (variant, rlpr) == self._shown:
+            return  # most frames: the same psi_r as the last one
+        if variant != self.variant:
+            self._build(variant)
+        lit, edges = lit_regions(variant, rlpr)
+        if lit != self._lit:
+            for (near, on), mesh in self._groups.items():
+                members = tuple(n for n in self._shapes
+                                if (n in NEAR) is near and (n in lit) is on)
+                if members == self._members[near, on]:
+                    continue
+                if members:
+                    vertices = self._vertices(members)
+                    set_props(mesh, vertices=vertices, faces=np.arange(
+                        len(vertices), dtype=np.uint32).reshape(-1, 3))
+                mesh.visible = self.visible and bool(members)
+                self._members[near, on] = members
+            self._lit = lit
+        if edges != self._edges_on:
+            if edges and self.visible:
+                set_props(self._edge_lit, points=segments_3d(self._edges[edges], _EDGE_Z + 0.002))
+            self._edge_lit.visible = bool(edges) and self.visible
+            self._edges_on = edges
+        self._shown = (variant, rlpr)
+
+    @property
+    def lit(self) -> set[str]:
+        return set(self._lit or ())
+
+    def drawn(self) -> dict[str, tuple[str, ...]]:
+        """Which regions each of the four meshes draws, by the mesh's node name."""
+        return {self._groups[key].name: members for key, members in self._members.items()}
+
+    @property
+    def config(self) -> RegionConfig:
+        """The regions as drawn (ring regions cut at the display extent)."""
+        return self._config
 
     @staticmethod
     def _region_config(box_half_size: float, near_depth: float) -> RegionConfig:
@@ -175,46 +257,6 @@ class RegionsView:
         self._config = self._region_config(self._config.box_half_size, near_depth)
         self._build(self.variant)
         self._shown = None
-
-    def set_visible(self, visible: bool, labels: bool) -> None:
-        if (visible, labels) == (self.visible, self.labels):
-            return
-        self.visible, self.labels = visible, labels
-        for node in self._nodes:
-            is_label = isinstance(node, viser.LabelHandle)
-            node.visible = visible and (labels or not is_label)
-        self._edges_on = None  # redo the lit edges
-        self._shown = None
-
-    def show(self, variant: Variant, rlpr: int) -> None:
-        if (variant, rlpr) == self._shown:
-            return  # most frames: the same psi_r as the last one
-        if variant != self.variant:
-            self._build(variant)
-        lit, edges = lit_regions(variant, rlpr)
-        if lit != self._lit:
-            for name, mesh in self._meshes.items():
-                near = name in NEAR
-                colour, opacity = (NEAR_ON if near else RING_ON) if name in lit else (
-                    NEAR_OFF if near else RING_OFF)
-                if self._lit is None or (name in lit) != (name in self._lit):
-                    set_props(mesh, color=colour, opacity=opacity)
-            self._lit = lit
-        if edges != self._edges_on:
-            if edges and self.visible:
-                set_props(self._edge_lit, points=segments_3d(self._edges[edges], _EDGE_Z + 0.002))
-            self._edge_lit.visible = bool(edges) and self.visible
-            self._edges_on = edges
-        self._shown = (variant, rlpr)
-
-    @property
-    def lit(self) -> set[str]:
-        return set(self._lit or ())
-
-    @property
-    def config(self) -> RegionConfig:
-        """The regions as drawn (ring regions cut at the display extent)."""
-        return self._config
 
 
 def map_colours(q_map: QMap, quantity: MapQuantity) -> np.ndarray:

@@ -72,7 +72,7 @@ def polygon_mesh(polygon: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]
     """Vertices (3 per triangle, float32) and faces of a simple polygon, at height ``z``; every
     triangle counter-clockwise seen from above, so that a one-sided material (``side="front"``)
     shows it to the camera. A translucent two-sided mesh costs three.js two draws (back
-    faces, then front faces), and in software WebGL a draw costs ~0.4 ms whatever it covers
+    faces, then front faces), and in software WebGL a draw costs 0.1-0.4 ms whatever it covers
     (docs/web.md, "What a frame costs in the browser")."""
     triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(polygon))
     corners = np.array([np.asarray(t.exterior.coords)[:3] for t in shapely.get_parts(triangles)],
