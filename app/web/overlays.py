@@ -151,6 +151,7 @@ class RegionsView:
         for node in self._nodes:
             node.remove()
         self._nodes, self._shapes, self._groups, self._members = [], {}, {}, {}
+        self._cache: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._lit, self._edges_on = None, None
         self.variant = variant
         labels = []
@@ -191,6 +192,15 @@ class RegionsView:
     def _vertices(self, names: tuple[str, ...]) -> np.ndarray:
         return np.concatenate([self._shapes[name] for name in names])
 
+    def _mesh_of(self, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Vertices and faces of one mesh drawing ``names``, kept: psi_r values come back."""
+        mesh = self._cache.get(names)
+        if mesh is None:
+            vertices = self._vertices(names)
+            mesh = self._cache[names] = (
+                vertices, np.arange(len(vertices), dtype=np.uint32).reshape(-1, 3))
+        return mesh
+
     def set_visible(self, visible: bool, labels: bool) -> None:
         if (visible, labels) == (self.visible, self.labels):
             return
@@ -219,10 +229,10 @@ class RegionsView:
                 if members == self._members[near, on]:
                     continue
                 if members:
-                    vertices = self._vertices(members)
-                    set_props(mesh, vertices=vertices, faces=np.arange(
-                        len(vertices), dtype=np.uint32).reshape(-1, 3))
-                mesh.visible = self.visible and bool(members)
+                    vertices, faces = self._mesh_of(members)
+                    set_props(mesh, vertices=vertices, faces=faces)
+                if bool(members) != bool(self._members[near, on]) and self.visible:
+                    mesh.visible = bool(members)  # viser's setter: only when it changes
                 self._members[near, on] = members
             self._lit = lit
         if edges != self._edges_on:
