@@ -134,8 +134,10 @@ class RegionsView:
         self._config = self._region_config(box_half_size, near_depth)
         self._nodes: list[viser.SceneNodeHandle] = []
         self._shapes: dict[str, np.ndarray] = {}  # per region: its triangles' vertices
+        self._kinds: dict[bool, tuple[str, ...]] = {}  # near? -> the regions of that kind
         self._groups: dict[tuple[bool, bool], viser.MeshHandle] = {}  # (near, lit) -> mesh
         self._members: dict[tuple[bool, bool], tuple[str, ...]] = {}  # what each one draws
+        self._cache: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._lit: set[str] | None = None
         self._shown: tuple[Variant, int] | None = None  # what the last show() drew
         self._edges_on: list[int] | None = None
@@ -143,43 +145,37 @@ class RegionsView:
         self.labels = True
         self.variant: Variant = variant
         self._build(variant)
-        self._config = self._region_config(self._config.box_half_size, near_depth)
-        self._build(self.variant)
-        self._shown = None
 
     def _build(self, variant: Variant) -> None:
-        for node in self._nodes:
+        for node in [*self._nodes, *self._groups.values()]:
             node.remove()
         self._nodes, self._shapes, self._groups, self._members = [], {}, {}, {}
-        self._cache: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._cache = {}
         self._lit, self._edges_on = None, None
         self.variant = variant
-        labels = []
         for region in regions(variant, self._config):
             near = region.kind == "near"
             self._shapes[region.name], _ = polygon_mesh(region.as_array(),
                                                         _NEAR_Z if near else _RING_Z)
             centre = region.as_array().mean(axis=0)
-            labels.append(self._scene.add_label(
+            self._nodes.append(self._scene.add_label(
                 f"/robot/rlpr/label/{region.name}", region.name,
                 position=(float(centre[0]), float(centre[1]), 0.06),
                 font_screen_scale=0.6 if near else 0.75, anchor="center-center",
                 visible=self.visible and self.labels))
         for near in (False, True):
-            names = tuple(n for n in self._shapes if (n in NEAR) is near)
+            names = self._kinds[near] = tuple(n for n in self._shapes if (n in NEAR) is near)
             for lit in (False, True):
                 colour, opacity = ((NEAR_ON if lit else NEAR_OFF) if near
                                    else (RING_ON if lit else RING_OFF))
                 members = () if lit else names
-                vertices = self._vertices(members or names[:1])  # viser needs a mesh
-                mesh = self._scene.add_mesh_simple(
+                vertices, faces = self._mesh_of(members or names[:1])  # viser needs a mesh
+                self._groups[near, lit] = self._scene.add_mesh_simple(
                     f"/robot/rlpr/{'near' if near else 'ring'}_{'lit' if lit else 'dark'}",
-                    vertices, np.arange(len(vertices), dtype=np.uint32).reshape(-1, 3),
-                    color=colour, opacity=opacity, side="front", cast_shadow=False,
-                    receive_shadow=False, visible=self.visible and bool(members))
-                self._groups[near, lit], self._members[near, lit] = mesh, members
-                self._nodes.append(mesh)
-        self._nodes += labels
+                    vertices, faces, color=colour, opacity=opacity, side="front",
+                    cast_shadow=False, receive_shadow=False,
+                    visible=self.visible and bool(members))
+                self._members[near, lit] = members
         self._edges = boundary_segments(variant, self._config)
         self._nodes.append(self._scene.add_line_segments(
             "/robot/rlpr/edges", segments_3d(self._edges, _EDGE_Z), line_colour(EDGE_OFF),
@@ -189,14 +185,11 @@ class RegionsView:
             line_colour(EDGE_ON), thickness=0.05, visible=False)
         self._nodes.append(self._edge_lit)
 
-    def _vertices(self, names: tuple[str, ...]) -> np.ndarray:
-        return np.concatenate([self._shapes[name] for name in names])
-
     def _mesh_of(self, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Vertices and faces of one mesh drawing ``names``, kept: psi_r values come back."""
         mesh = self._cache.get(names)
         if mesh is None:
-            vertices = self._vertices(names)
+            vertices = np.concatenate([self._shapes[name] for name in names])
             mesh = self._cache[names] = (
                 vertices, np.arange(len(vertices), dtype=np.uint32).reshape(-1, 3))
         return mesh
@@ -205,14 +198,11 @@ class RegionsView:
         if (visible, labels) == (self.visible, self.labels):
             return
         self.visible, self.labels = visible, labels
-        groups = {id(mesh): key for key, mesh in self._groups.items()}
         for node in self._nodes:
-            if id(node) in groups:
-                node.visible = visible and bool(self._members[groups[id(node)]])
-            elif isinstance(node, viser.LabelHandle):
-                node.visible = visible and labels
-            else:
-                node.visible = visible
+            is_label = isinstance(node, viser.LabelHandle)
+            node.visible = visible and (labels or not is_label)
+        for key, mesh in self._groups.items():
+            mesh.visible = visible and bool(self._members[key])
         self._edges_on = None  # redo the lit edges
         self._shown = None
 
@@ -224,8 +214,7 @@ class RegionsView:
         lit, edges = lit_regions(variant, rlpr)
         if lit != self._lit:
             for (near, on), mesh in self._groups.items():
-                members = tuple(n for n in self._shapes
-                                if (n in NEAR) is near and (n in lit) is on)
+                members = tuple(n for n in self._kinds[near] if (n in lit) is on)
                 if members == self._members[near, on]:
                     continue
                 if members:
