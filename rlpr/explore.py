@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from rlpr.live import LiveAgent, StepInfo
+from rlpr.live import Burst, LiveAgent, StepInfo
 from rlpr.qlambda import clear_traces, q_values
 from sim.config import RUNNING, SimConfig
 from sim.placement import FrozenNoise, Pose, freeze, placeable, sense_at
@@ -96,6 +96,13 @@ class ExploringAgent(LiveAgent):
         if self._frozen is not None:
             self._frozen = freeze(self.sim)
         return info
+
+    def run(self, n: int) -> Burst:
+        """:meth:`LiveAgent.run`; while the noise is frozen, one step (each step keeps the
+        scan it draws, which the compiled burst does not do)."""
+        if self._frozen is not None:
+            return self._run_one()
+        return super().run(n)
 
     def _step_learning(self, learn: bool | None) -> StepInfo:
         if learn is None or learn == self.learning:

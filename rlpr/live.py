@@ -4,27 +4,39 @@ The same kernels and the same order of random draws as the compiled loop in
 ``rlpr/episodes.py``, but driven from Python one step per call, so every intermediate value
 (observation, Q-values of both GRLPR tilings, TD error, live traces) can be shown. From the
 same seed and table, N episodes here leave exactly the table ``learn_episodes`` leaves.
+
+:meth:`LiveAgent.run` takes the steps that fall due between two frames in one compiled call
+(``_run_steps``, statement for statement :meth:`LiveAgent.step`): from Python, numba's
+handling of a call's arguments (~25-40 µs, most of it the ``Generator``) was most of a step.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from rlpr.episodes import ReprParams
 from rlpr.kernels import rlpr_code
 from rlpr.qlambda import (
     LearnConfig,
+    LearnParams,
+    Traces,
     choose,
     clear_traces,
+    epsilon_greedy,
+    greedy,
     learn_step,
     new_traces,
     q_values,
 )
 from rlpr.qtable import EMPTY, QTable, ensure_room, find, find_or_insert, new_table
 from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant, num_bits
-from sim.config import COLLISION, GOAL, RUNNING, TIMEOUT, SimConfig
+from sim.arrays import WorldArrays
+from sim.config import COLLISION, GOAL, RUNNING, TIMEOUT, SimConfig, SimParams
+from sim.kernels.sensing import SensorBuffers, advance_and_observe
 from sim.simulator import Simulator
 from sim.world import World
 
@@ -47,6 +59,91 @@ class StepInfo:
     traces: int  # live eligibility traces after the step (both tilings for GRLPR)
     episode: int  # episodes started so far
     step: int  # steps of this episode
+
+
+@dataclass(frozen=True)
+class Burst:
+    """What :meth:`LiveAgent.run` did: ``taken`` steps, row i for step i."""
+
+    taken: int
+    last: StepInfo  # the last step, as :meth:`LiveAgent.step` would have returned it
+    before: np.ndarray  # (taken, 2) the robot's x, y where each step began
+    after: np.ndarray  # (taken, 2) and where it ended
+    keys: np.ndarray  # (taken, num_rays + 1) psi of the observation each action was chosen in
+    actions: np.ndarray  # (taken,) int64
+    rewards: np.ndarray  # (taken,) float64
+
+
+class _Record(NamedTuple):
+    """Scratch the compiled burst writes into: one row per step, then the last step's Q."""
+
+    before: np.ndarray
+    after: np.ndarray
+    keys: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    fine: np.ndarray  # (num_actions,) the last step's Q(o, .) of the fine tiling, before its update
+    coarse: np.ndarray  # (num_actions,) and of the coarse tiling (zeros when tabular)
+    state: np.ndarray  # (7,) int64 steps, status, row, code, action, lines, episode over
+    delta: np.ndarray  # (1,) the last step's TD error
+
+
+# indices into _Record.state
+_STEPS, _STATUS, _ROW, _CODE, _ACTION, _LINES, _OVER = range(7)
+
+
+@njit(cache=True, nogil=True)
+def _run_steps(n: int, world: WorldArrays, params: SimParams, rp: ReprParams,
+               lp: LearnParams, learning: bool, rng: np.random.Generator, buf: SensorBuffers,
+               table: QTable, traces: Traces, pose: np.ndarray, key: np.ndarray,
+               q: np.ndarray, q_next: np.ndarray, rec: _Record) -> int:
+    """Up to ``n`` of :meth:`LiveAgent.step`, statement for statement (the same draws from
+    ``rng`` in the same order), stopping after the step that ends the episode. The table must
+    have room for ``n + 1`` more rows. Returns the steps taken."""
+    st = rec.state
+    num_rays = key.shape[0] - 1
+    for i in range(n):
+        code, row, action = st[_CODE], st[_ROW], st[_ACTION]
+        if learning and row == EMPTY:
+            row = find_or_insert(table, key)
+        for k in range(key.shape[0]):
+            rec.keys[i, k] = key[k]
+        q_values(table, row, code, False, rec.fine)
+        for a in range(q.shape[0]):
+            rec.coarse[a] = table.coarse[code, a] if lp.grlpr else 0.0
+        rec.before[i, 0], rec.before[i, 1] = pose[0], pose[1]
+        reward, status, lines = advance_and_observe(
+            pose, action, st[_STEPS], world.walls, world.goal, world.landmarks, params, rng,
+            buf)
+        st[_STEPS] += 1
+        st[_STATUS] = status
+        if lines >= 0:
+            st[_LINES] = lines
+        terminal = status in (GOAL, COLLISION)
+        next_row, next_code, next_action = EMPTY, 0, 0
+        if not terminal:
+            next_code = int(rlpr_code(buf.lines, st[_LINES], rp.split, rp.box_half_size,
+                                      rp.near_depth))
+            for k in range(num_rays):
+                key[k] = buf.landmarks[k]
+            key[num_rays] = next_code
+            next_row = find_or_insert(table, key) if learning else find(table, key)
+            q_values(table, next_row, next_code, lp.grlpr, q_next)
+            if status == RUNNING:
+                next_action = (epsilon_greedy(q_next, lp.epsilon, rng) if learning
+                               else greedy(q_next, rng))
+        delta = 0.0
+        if learning:
+            delta = learn_step(table, traces, row, code, action, reward, q_next, next_action,
+                               terminal, status == RUNNING, lp, q)
+        rec.delta[0] = delta
+        rec.actions[i], rec.rewards[i] = action, reward
+        rec.after[i, 0], rec.after[i, 1] = pose[0], pose[1]
+        st[_ROW], st[_CODE], st[_ACTION] = next_row, next_code, next_action
+        if status != RUNNING:
+            st[_OVER] = 1
+            return i + 1
+    return n
 
 
 class LiveAgent:
@@ -155,6 +252,56 @@ class LiveAgent:
             episode=self.episode,
             step=self.sim.steps,
         )
+
+    def run(self, n: int) -> Burst:
+        """Up to ``n`` steps (at least one) in one compiled call, ending early with the episode:
+        exactly what as many calls of :meth:`step` do (the same table, traces, random draws
+        and final state), without numba's per-call argument handling that makes most of a
+        step's cost from Python. ``n`` below 1 counts as 1."""
+        if not self._episode_open:
+            self.start_episode()
+        n = max(1, int(n))
+        sim = self.sim
+        if self.learning:
+            self.table = ensure_room(self.table, n + 1)
+        num_actions = self._q.shape[0]
+        rec = _Record(np.zeros((n, 2)), np.zeros((n, 2)),
+                      np.zeros((n, self._key.shape[0]), np.int32), np.zeros(n, np.int64),
+                      np.zeros(n), np.zeros(num_actions), np.zeros(num_actions),
+                      np.array([sim.steps, sim.status, self._row, self._code, self._action,
+                                sim.num_lines, 0], np.int64), np.zeros(1))
+        taken = int(_run_steps(n, sim.arrays, sim.params, self.repr, self.learn.kernel_params(),
+                               self.learning, sim.rng, sim.buffers, self.table, self.traces,
+                               sim.pose, self._key, self._q, self._q_next, rec))
+        st = rec.state
+        sim.steps, sim.status, sim.num_lines = int(st[_STEPS]), int(st[_STATUS]), int(st[_LINES])
+        self._row, self._code, self._action = int(st[_ROW]), int(st[_CODE]), int(st[_ACTION])
+        if st[_OVER]:
+            self._episode_open = False
+        last_key = rec.keys[taken - 1]
+        q_now = rec.fine + rec.coarse
+        action = int(rec.actions[taken - 1])
+        status = sim.status
+        last = StepInfo(
+            landmarks=tuple(last_key[:-1].tolist()), rlpr=int(last_key[-1]), q=q_now,
+            q_fine=rec.fine, q_coarse=rec.coarse, action=action,
+            greedy_action=int(np.argmax(q_now)), explored=bool(q_now[action] < q_now.max()),
+            reward=float(rec.rewards[taken - 1]), status=status, td_error=float(rec.delta[0]),
+            traces=int(self.traces.length[0] + self.traces.coarse_length[0]),
+            episode=self.episode, step=sim.steps,
+        )
+        return Burst(taken, last, rec.before[:taken], rec.after[:taken], rec.keys[:taken],
+                     rec.actions[:taken], rec.rewards[:taken])
+
+    def _run_one(self) -> Burst:
+        """One :meth:`step` as a :class:`Burst` (for steps the compiled burst cannot take)."""
+        if not self._episode_open:
+            self.start_episode()
+        before = self.sim.pose[:2].copy()
+        info = self.step()
+        return Burst(1, info, before[None], self.sim.pose[None, :2].copy(),
+                     np.array([[*info.landmarks, info.rlpr]], np.int32),
+                     np.array([info.action], np.int64), np.array([info.reward]))
 
     @property
     def episode_open(self) -> bool:

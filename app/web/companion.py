@@ -133,16 +133,18 @@ class Companion:
         assert agent is not None
         due = max(0, frame.state.total_steps - self._last_total)
         self._last_total = frame.state.total_steps
-        for _ in range(min(due, MAX_STEPS_PER_FRAME)):
+        left = min(due, MAX_STEPS_PER_FRAME)
+        while left > 0:
             if not agent.episode_open:
                 agent.start_episode()
                 self._trail = [self._xy()]
-            info = agent.step()
-            self._trail.append(self._xy())
+            burst = agent.run(left)  # the steps of one episode in one compiled call
+            left -= burst.taken
+            self._trail.extend(map(tuple, burst.after.tolist()))
             if not agent.episode_open:
                 self.tally.episodes += 1
-                self.tally.goals += info.status == GOAL
-                self.tally.collisions += info.status == COLLISION
+                self.tally.goals += burst.last.status == GOAL
+                self.tally.collisions += burst.last.status == COLLISION
         del self._trail[:-2000]
         state = frame.state
         episode, goals, collisions = self._main_start

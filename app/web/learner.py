@@ -13,7 +13,7 @@ import numpy as np
 from app.web.worlds import WorldView
 from rlpr.explore import ExploringAgent
 from rlpr.kernels import rlpr_code
-from rlpr.live import StepInfo
+from rlpr.live import Burst, StepInfo
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import EMPTY, QTable, find
 from rlpr.readings import DEFAULT_READING, get_reading
@@ -118,6 +118,28 @@ class Learner:
             self.goals += info.status == 1
             self.collisions += info.status == 2
         return info
+
+    def run(self, n: int, max_trail: int) -> Burst:
+        """Up to ``n`` of the agent's own steps in one compiled burst, ending early with the
+        episode (a new episode first if the last one ended): what ``n`` calls of
+        :meth:`step` leave, trail, tallies and ``last`` included."""
+        if not self.agent.episode_open:
+            self.start_episode()
+        burst = self.agent.run(n)
+        self.last = burst.last
+        keys = [tuple(key) for key in burst.keys.tolist()]
+        self.steps.extend(TrailStep(x, y, key, action) for (x, y), key, action in
+                          zip(burst.before.tolist(), keys, burst.actions.tolist(), strict=True))
+        self.trail.extend(map(tuple, burst.after.tolist()))
+        if len(self.trail) > max_trail:
+            self.trail_start += len(self.trail) - max_trail
+            del self.trail[: len(self.trail) - max_trail]
+            del self.steps[: len(self.steps) - max_trail]
+        status = burst.last.status
+        if status != RUNNING:
+            self.goals += status == 1
+            self.collisions += status == 2
+        return burst
 
     def place(self, pose: tuple[float, float, float]) -> None:
         """Put the robot at ``pose`` by hand (no step); the trail starts again there."""

@@ -67,6 +67,7 @@ T = TypeVar("T")
 MAX_TRAIL = 2000
 _BURST_SECONDS = 0.01  # longest stretch of unthrottled stepping between queue checks
 _YIELD_SECONDS = 0.002
+_FLAT_OUT_STEPS = 16  # flat out, steps per compiled burst between checks of the clock and queue
 """Flat out, the session thread sleeps this long after each burst: without it, it holds
 the GIL so much that viser's and uvicorn's event loops cannot send the frames. Measured
 (rlpr-lab bench --only web, idle 2-core machine): without it one client got ~12 frames/s and
@@ -308,8 +309,7 @@ class Session:
             case Pause():
                 self._playing = False
             case Step(count=count):
-                for _ in range(max(0, count)):
-                    self._advance()
+                self._advance_many(count)
             case Reset(pose=pose):
                 self._new_episode(pose)
             case SetSpeed(steps_per_second=speed):
@@ -416,7 +416,7 @@ class Session:
             taken = 0
             end = min(start + _BURST_SECONDS, max(next_frame, start + 0.001))
             while self._queue.empty() and time.monotonic() < end:
-                self._advance()
+                self._advance_many(_FLAT_OUT_STEPS)
                 taken += 1
             return taken > 0
         due = int((start - self._play_origin) * self._speed) - self._play_done
@@ -425,8 +425,7 @@ class Session:
         if due > max(1, self._speed * max(0.25, 2 * self._clock.interval)):
             self._restart_clock()
             due = 1
-        for _ in range(due):
-            self._advance()
+        self._advance_many(due)
         self._play_done += max(due, 0)
         return due > 0
 
@@ -437,6 +436,20 @@ class Session:
         info = self._learner.step(MAX_TRAIL, action, learn=learn)
         self._return += float(info.reward)
         self._total += 1
+
+    def _advance_many(self, count: int) -> None:
+        """``count`` of :meth:`_advance` (the agent's own steps), the steps of each episode in
+        one compiled burst."""
+        while count > 0:
+            if not self._learner.agent.episode_open:
+                self._new_episode()
+                count -= 1
+                continue
+            burst = self._learner.run(count, MAX_TRAIL)
+            for reward in burst.rewards.tolist():
+                self._return += reward
+            self._total += burst.taken
+            count -= burst.taken
 
     def _new_episode(self, pose: tuple[float, float, float] | None = None) -> None:
         self._learner.start_episode(pose)
