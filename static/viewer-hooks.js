@@ -1,5 +1,5 @@
 // Inlined at the top of viser's client page by app/web/viewer.py, before viser's own script.
-// Two changes to how viser's canvas is drawn, both for software WebGL (SwiftShader, llvmpipe:
+// Three changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
 // no GPU, as in the browser tests, in virtual machines and on many classroom machines), where
 // every pixel of every frame is computed on the CPU (docs/web.md, "What a frame costs in the
 // browser"). `window.rlprViewer` is for tests.
@@ -7,9 +7,9 @@
 // 1. Multisampling. viser's canvas asks for an antialiased (MSAA x4) context. In software
 //    WebGL that stores and resolves four samples per pixel: with it a page learning flat out
 //    drew 10-12 frames a second here, without it 15-19, and the slider's median latency at the
-//    default speed fell by a fifth. viser draws its lines with an antialiased fringe of their
-//    own and its labels as SDF text, so only mesh edges (the robot, the regions) lose their
-//    smoothing. With a GPU, the context keeps MSAA.
+//    default speed fell by a fifth. viser's labels are SDF text, so what loses its smoothing
+//    is mesh edges (the robot, the regions) and, with 3., lines. With a GPU, the context keeps
+//    MSAA.
 //
 // 2. viser draws its background-image quad over the whole canvas in every frame, even when no
 //    background image is set: its fragment shader then discards every pixel. In software WebGL
@@ -17,10 +17,17 @@
 //    but the quad is hidden only while it has nothing to show, so one set by viser still shows.
 //    three.js announces every renderer it creates to window.__THREE_DEVTOOLS__ (its devtools
 //    hook): the render of each frame first checks the quad.
+//
+// 3. viser draws every line of world-unit width twice: an opaque core, then a translucent
+//    antialiasing fringe over it (its own second object, drawn after everything opaque). In
+//    software WebGL the fringes of the default scene cost ~3 ms of a 13-16 ms render (in one
+//    page, eight alternations of drawing them and not). There they are not drawn: the lines
+//    keep their colour and place, about a pixel thinner, with hard edges. With a GPU they are.
 (() => {
   "use strict";
   const state = (window.rlprViewer = {
-    renderer: null, backgroundQuad: null, webglRenderer: undefined, softwareWebGL: undefined,
+    renderer: null, scene: null, backgroundQuad: null, webglRenderer: undefined,
+    softwareWebGL: undefined,
   });
 
   // --- 1. no multisampling in software WebGL ---------------------------------------------
@@ -65,6 +72,16 @@
     });
     return found;
   };
+  // --- 3. lines without their antialiasing fringe in software WebGL ----------------------
+  // viser marks a fringe's material with this define; the fringe has no props of its own
+  // (no `visible`), so React never shows it again once it is hidden.
+  const hideLineFringes = (scene) => {
+    scene.traverse((object) => {
+      const defines = object.material && object.material.defines;
+      if (defines && "VISER_LINE_FRINGE" in defines) object.visible = false;
+    });
+  };
+
   const hub = window.__THREE_DEVTOOLS__ || (window.__THREE_DEVTOOLS__ = new EventTarget());
   hub.addEventListener("observe", (event) => {
     const renderer = event.detail;
@@ -77,6 +94,10 @@
         quad = state.backgroundQuad = scene.isScene ? findQuad(scene) : null;
       }
       if (quad !== null) quad.visible = Boolean(quad.material.uniforms.enabled.value);
+      if (scene.isScene) {
+        state.scene = scene;
+        if (isSoftwareWebGL()) hideLineFringes(scene);
+      }
       return render.call(this, scene, camera);
     };
   });

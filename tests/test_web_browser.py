@@ -276,6 +276,11 @@ def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: L
 _CONTEXT = ("() => { const v = window.rlprViewer; return v.renderer && {software: v.softwareWebGL, "
             "name: v.webglRenderer, "
             "antialias: v.renderer.getContext().getContextAttributes().antialias}; }")
+# viser's world-unit lines (walls, rays, ...) each have a second, translucent fringe object
+_FRINGES = ("() => { const v = window.rlprViewer; if (!v.scene) return null; let all = 0, "
+            "shown = 0; v.scene.traverse(o => { const d = o.material && o.material.defines; "
+            "if (d && 'VISER_LINE_FRINGE' in d) { all++; if (o.visible) shown++; } }); "
+            "return all > 0 && {all, shown}; }")
 
 
 def _canvas_context(browser: BrowserContext, live: LiveApp) -> Any:
@@ -283,17 +288,20 @@ def _canvas_context(browser: BrowserContext, live: LiveApp) -> Any:
     page, _ = open_viewer(browser, live)
     frame = next(f for f in page.frames if "/viewer" in f.url)
     frame.wait_for_function(_CONTEXT, timeout=CONNECT_TIMEOUT_MS)
-    return frame.evaluate(_CONTEXT)
+    frame.wait_for_function(_FRINGES, timeout=CONNECT_TIMEOUT_MS)
+    return {**frame.evaluate(_CONTEXT), "fringes": frame.evaluate(_FRINGES)}
 
 
 def test_software_webgl_draws_without_multisampling(
     live_app: LiveApp, browser: BrowserContext
 ) -> None:
-    """In software WebGL (SwiftShader here) four samples a pixel cost a third of a frame:
-    ``static/viewer-hooks.js`` asks for the canvas's context without MSAA."""
+    """In software WebGL (SwiftShader here) four samples a pixel cost a third of a frame, and
+    the lines' antialiasing fringes ~3 ms of a 13-16 ms render: ``static/viewer-hooks.js``
+    asks for the canvas's context without MSAA and does not draw the fringes."""
     context = _canvas_context(browser, live_app)
     assert "SwiftShader" in context["name"], context
     assert context["software"] is True and context["antialias"] is False, context
+    assert context["fringes"]["shown"] == 0, context
 
 
 def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -> None:
@@ -306,8 +314,10 @@ def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -
       };
     })();""")
     context = _canvas_context(browser, live_app)
+    fringes = context.pop("fringes")
     assert context == {"software": False, "name": "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, "
                        "OpenGL 4.5)", "antialias": True}
+    assert fringes["shown"] == fringes["all"] > 0  # the lines keep their antialiasing
 
 
 _QUAD = ("() => { const q = window.rlprViewer.backgroundQuad; "
