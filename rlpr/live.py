@@ -88,6 +88,9 @@ class _Record(NamedTuple):
     delta: np.ndarray  # (1,) the last step's TD error
 
 
+MAX_BURST = 256
+"""Most steps :meth:`LiveAgent.run` takes in one call (its record arrays are this long)."""
+
 # indices into _Record.state
 _STEPS, _STATUS, _ROW, _CODE, _ACTION, _LINES, _OVER = range(7)
 
@@ -254,13 +257,13 @@ class LiveAgent:
         )
 
     def run(self, n: int) -> Burst:
-        """Up to ``n`` steps (at least one) in one compiled call, ending early with the episode:
-        exactly what as many calls of :meth:`step` do (the same table, traces, random draws
-        and final state), without numba's per-call argument handling that makes most of a
-        step's cost from Python. ``n`` below 1 counts as 1."""
+        """Up to ``n`` steps (at least one, at most :data:`MAX_BURST`) in one compiled call,
+        ending early with the episode: exactly what as many calls of :meth:`step` do (the same
+        table, traces, random draws and final state), without numba's per-call argument
+        handling that makes most of a step's cost from Python."""
         if not self._episode_open:
             self.start_episode()
-        n = max(1, int(n))
+        n = min(max(1, int(n)), MAX_BURST)
         sim = self.sim
         if self.learning:
             self.table = ensure_room(self.table, n + 1)

@@ -15,10 +15,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.web.commands import Step
 from app.web.learner import Learner
+from app.web.session import Session
 from app.web.worlds import load_world_view
 from rlpr.explore import ExploringAgent
-from rlpr.live import LiveAgent, StepInfo
+from rlpr.live import MAX_BURST, LiveAgent, StepInfo
 from rlpr.qlambda import LearnConfig
 from sim.config import RUNNING, SimConfig
 from sim.loading import load_world
@@ -93,6 +95,30 @@ def test_a_burst_is_the_steps_one_at_a_time(index: int, seed: int,
         assert burst.taken == max(1, n) or ended[-1]
         assert burster.episode_open == (not ended[-1])
         assert_same_agent(burster, stepper)
+
+
+def test_a_long_burst_is_cut_to_a_bounded_record_and_a_session_takes_all_its_steps() -> None:
+    agent = LiveAgent(load_world("office"), SimConfig(), LearnConfig(epsilon=0.0), seed=1)
+    agent.learning = False  # greedy in an empty table: long episodes
+    assert 1 <= agent.run(10**9).taken <= MAX_BURST
+    # Step(count) in bursts of at most MAX_BURST is count single steps (episode starts count)
+    count = 3 * MAX_BURST + 5
+    sessions = [Session(f"s{i}", load_world_view("office"), seed=2) for i in range(2)]
+    for session in sessions:
+        session.start()
+    try:
+        before = sessions[0].state
+        once = sessions[0].send(Step(count)).result(timeout=60)
+        # each of the count is a step or, after an episode ended, the start of the next one
+        assert (once.total_steps - before.total_steps) + (once.episode - before.episode) == count
+        for _ in range(count):
+            singly = sessions[1].send(Step(1)).result(timeout=60)
+        assert (once.total_steps, once.episode, once.pose, once.goals, once.collisions) == \
+            (singly.total_steps, singly.episode, singly.pose, singly.goals, singly.collisions)
+        assert once.total_steps > MAX_BURST
+    finally:
+        for session in sessions:
+            session.close()
 
 
 def test_test_mode_bursts_neither_learn_nor_grow_the_table() -> None:
