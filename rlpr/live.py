@@ -65,13 +65,16 @@ class StepInfo:
 class Burst:
     """What :meth:`LiveAgent.run` did: ``taken`` steps, row i for step i."""
 
-    taken: int
     last: StepInfo  # the last step, as :meth:`LiveAgent.step` would have returned it
     before: np.ndarray  # (taken, 2) the robot's x, y where each step began
     after: np.ndarray  # (taken, 2) and where it ended
     keys: np.ndarray  # (taken, num_rays + 1) psi of the observation each action was chosen in
     actions: np.ndarray  # (taken,) int64
     rewards: np.ndarray  # (taken,) float64
+
+    @property
+    def taken(self) -> int:
+        return len(self.actions)
 
 
 class _Record(NamedTuple):
@@ -293,7 +296,7 @@ class LiveAgent:
             traces=int(self.traces.length[0] + self.traces.coarse_length[0]),
             episode=self.episode, step=sim.steps,
         )
-        return Burst(taken, last, rec.before[:taken], rec.after[:taken], rec.keys[:taken],
+        return Burst(last, rec.before[:taken], rec.after[:taken], rec.keys[:taken],
                      rec.actions[:taken], rec.rewards[:taken])
 
     def _run_one(self) -> Burst:
@@ -302,7 +305,7 @@ class LiveAgent:
             self.start_episode()
         before = self.sim.pose[:2].copy()
         info = self.step()
-        return Burst(1, info, before[None], self.sim.pose[None, :2].copy(),
+        return Burst(info, before[None], self.sim.pose[None, :2].copy(),
                      np.array([[*info.landmarks, info.rlpr]], np.int32),
                      np.array([info.action], np.int64), np.array([info.reward]))
 

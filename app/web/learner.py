@@ -110,13 +110,7 @@ class Learner:
         self.steps.append(TrailStep(x, y, (*info.landmarks, info.rlpr), info.action))
         nx, ny, _ = self.pose
         self.trail.append((nx, ny))
-        if len(self.trail) > max_trail:
-            self.trail_start += len(self.trail) - max_trail
-            del self.trail[: len(self.trail) - max_trail]
-            del self.steps[: len(self.steps) - max_trail]
-        if info.status != RUNNING:
-            self.goals += info.status == 1
-            self.collisions += info.status == 2
+        self._stepped(info, max_trail)
         return info
 
     def run(self, n: int, max_trail: int) -> Burst:
@@ -131,15 +125,19 @@ class Learner:
         self.steps.extend(TrailStep(x, y, key, action) for (x, y), key, action in
                           zip(burst.before.tolist(), keys, burst.actions.tolist(), strict=True))
         self.trail.extend(map(tuple, burst.after.tolist()))
+        self._stepped(burst.last, max_trail)
+        return burst
+
+    def _stepped(self, last: StepInfo, max_trail: int) -> None:
+        """After steps were added to the trail: keep its last ``max_trail`` points, and count
+        the episode's end (only the last step can end it)."""
         if len(self.trail) > max_trail:
             self.trail_start += len(self.trail) - max_trail
             del self.trail[: len(self.trail) - max_trail]
             del self.steps[: len(self.steps) - max_trail]
-        status = burst.last.status
-        if status != RUNNING:
-            self.goals += status == 1
-            self.collisions += status == 2
-        return burst
+        if last.status != RUNNING:
+            self.goals += last.status == 1
+            self.collisions += last.status == 2
 
     def place(self, pose: tuple[float, float, float]) -> None:
         """Put the robot at ``pose`` by hand (no step); the trail starts again there."""

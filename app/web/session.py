@@ -67,11 +67,11 @@ T = TypeVar("T")
 MAX_TRAIL = 2000
 _BURST_SECONDS = 0.01  # longest stretch of unthrottled stepping between queue checks
 _YIELD_SECONDS = 0.002
-_FLAT_OUT_STEPS = 16  # flat out, steps per compiled burst between checks of the clock and queue
 """Flat out, the session thread sleeps this long after each burst: without it, it holds
 the GIL so much that viser's and uvicorn's event loops cannot send the frames. Measured
 (rlpr-lab bench --only web, idle 2-core machine): without it one client got ~12 frames/s and
 twenty viewers of a shared session ~1; with it 30 and 29.6, at ~15,500 steps/s."""
+_FLAT_OUT_STEPS = 16  # flat out, steps per compiled burst between checks of the clock and queue
 _Q_MAP_REFRESH = 2.0  # s between Q-map recomputations while the table changes
 
 
