@@ -32,6 +32,7 @@ from app.web.session import (
     SetWorld,
     Step,
 )
+from app.web.view import status_html
 from app.web.worlds import WorldView, load_world_view
 from rlpr.observation import describe_bits
 from rlpr.qlambda import LearnConfig
@@ -306,3 +307,14 @@ def test_transfer_drives_the_transferred_policy_in_the_target_world(
     path = controller.save("transferred")  # an rlpr-only policy saves and loads as one
     assert controller.load("transferred") == "policy transferred (rlpr-only)"
     assert path.endswith("transferred.npz")
+
+
+def test_the_status_line_is_escaped_html_of_the_session(session: Session) -> None:
+    # the panel's status is HTML (viser parses markdown anew at every change): names that
+    # come from files and people are text, never markup
+    state = session.state.model_copy(update={"world": "<b>lab</b> & co", "policy": "x<y"})
+    status = status_html(state)
+    assert "&lt;b&gt;lab&lt;/b&gt; &amp; co" in status and "policy: x&lt;y" in status
+    assert "<b>lab</b>" not in status
+    assert f"episode {state.episode} · step {state.steps}" in status
+    assert f"sigma {state.sim.sigma:.2f}" in status

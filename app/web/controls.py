@@ -29,7 +29,7 @@ from app.web.commands import (
     Step,
 )
 from app.web.session import SessionState
-from app.web.view import status_markdown
+from app.web.view import status_html
 from app.web.worlds import WorldView, list_world_names, load_world_view
 from rlpr.readings import READINGS, Reading, get_reading
 from rlpr.regions import VARIANTS
@@ -51,7 +51,7 @@ class WorldCatalog(Protocol):
     def world_names(self) -> list[str]: ...
     def open_world(self, name: str) -> WorldView: ...
 
-__all__ = ["MAX_SLIDER_SPEED", "ControlPanel", "speed_label", "status_markdown"]
+__all__ = ["MAX_SLIDER_SPEED", "ControlPanel", "speed_label", "status_html"]
 
 
 def reading_markdown(reading: Reading, note: str = "") -> str:
@@ -107,7 +107,7 @@ class ControlPanel:
                     with_status: bool) -> viser.GuiFolderHandle:
         folder = gui.add_folder("Simulation", order=0)
         with folder:
-            self.status = gui.add_markdown("connecting…") if with_status else None
+            self.status = gui.add_html("connecting…") if with_status else None
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
@@ -255,7 +255,7 @@ class ControlPanel:
 
     def show(self, state: SessionState) -> None:
         if self.status is not None:
-            self.status.content = status_markdown(state)
+            self.status.content = status_html(state)
 
         self._follow("reading", (state.reading, state.reading_note),
                      lambda _: self._show_reading(state))

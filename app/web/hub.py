@@ -307,7 +307,7 @@ class SessionHub:
         view, _ = self._attach(session, self._server.scene, self._server.gui,
                                self._server.atomic, self._server.flush,
                                self._fit_all_cameras)
-        view.info.status.content = "**Shared session** · starting…"
+        view.info.status.content = "<b>Shared session</b> · starting…"
         session.start()
 
     def _fit_all_cameras(self, world: WorldView) -> None:

@@ -8,6 +8,7 @@ what changed is sent.
 
 from __future__ import annotations
 
+import html
 import threading
 import time
 from collections.abc import Callable
@@ -20,7 +21,8 @@ import viser
 from app.web.controller import CurvePoint, TrainingListener, TransferResult
 from app.web.framecost import FrameCosts
 from app.web.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
-from app.web.panels import bits_html, learning_markdown, legend_html, q_bars_html
+from app.web.panels import TEXT_STYLE as _TEXT_STYLE
+from app.web.panels import bits_html, learning_html, legend_html, q_bars_html
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
@@ -35,22 +37,26 @@ def _no_lap(_: str) -> None:
     pass
 
 
-def status_markdown(state: SessionState) -> str:
+def status_html(state: SessionState) -> str:
+    """The session's status lines. HTML, not markdown: viser's client parses markdown anew
+    at every change (3-4 ms a time in software-rendered Chromium, on the page's one busy
+    thread), and this text changes up to :data:`TEXT_RATE` times a second."""
     x, y, theta = state.pose
-    note = " · *placeholder world*" if state.world_source == "placeholder" else ""
+    note = " · <i>placeholder world</i>" if state.world_source == "placeholder" else ""
     sim = state.sim
     noise = "perfect lines ·" if sim.rho is None else f"rho {sim.rho} ·"
     speed = ("as fast as possible" if state.steps_per_second is None
              else f"{state.steps_per_second:g} steps/s")
+    e = html.escape
     return (
-        f"**{state.world}** · episode {state.episode} · step {state.steps} · "
-        f"**{state.status}** · return {state.episode_return:+.2f}  \n"
+        f"<div{_TEXT_STYLE}><b>{e(state.world)}</b> · episode {state.episode} · step "
+        f"{state.steps} · <b>{e(state.status)}</b> · return {state.episode_return:+.2f}<br>"
         f"pose ({x:.2f}, {y:.2f}, {theta:+.2f} rad) · "
-        f"{'playing' if state.playing else 'paused'} at {speed}{note}  \n"
-        f"reading {state.reading} · noise: {noise} prolongation {sim.prolongation:.2f} m · "
-        f"sigma {sim.sigma:.2f}  \n"
-        f"policy: {state.policy} · goals {state.goals} · collisions {state.collisions} · "
-        f"{state.detected_lines} detected pieces"
+        f"{'playing' if state.playing else 'paused'} at {speed}{note}<br>"
+        f"reading {e(state.reading)} · noise: {noise} prolongation {sim.prolongation:.2f} m · "
+        f"sigma {sim.sigma:.2f}<br>"
+        f"policy: {e(state.policy)} · goals {state.goals} · collisions {state.collisions} · "
+        f"{state.detected_lines} detected pieces</div>"
     )
 
 
@@ -83,11 +89,11 @@ class InfoPanel(TrainingListener):
         self.costs = FrameCosts()  # the curve's updates (the view's laps share it)
         self._folder = gui.add_folder("What the robot sees", order=order)
         with self._folder:
-            self.status = gui.add_markdown("connecting…")
+            self.status = gui.add_html("connecting…")
             self.rate_note = gui.add_markdown("", visible=False)
             self.bits = gui.add_html("")
             self.q_bars = gui.add_html("")
-            self.learning = gui.add_markdown("")
+            self.learning = gui.add_html("")
         self._legend_folder = gui.add_folder("Legend", order=order + 0.1,
                                              expand_by_default=False)
         with self._legend_folder:
@@ -140,7 +146,7 @@ class InfoPanel(TrainingListener):
         if not frame.commanded and now - self._text_time < 1.0 / TEXT_RATE:
             return
         self._text_time = now
-        self._set("status", self.status, status_markdown(state))
+        self._set("status", self.status, status_html(state))
         lap("status")
         landmarks = () if frame.observation is None else tuple(frame.observation.landmarks)
         if self._changed("bits", (frame.variant, frame.rlpr, landmarks)):
@@ -157,7 +163,7 @@ class InfoPanel(TrainingListener):
                                                     grlpr=frame.grlpr, action=action,
                                                     explored=explored))
         lap("q_bars")
-        self._set("learning", self.learning, learning_markdown(
+        self._set("learning", self.learning, learning_html(
             0.0 if last is None else last.td_error, 0 if last is None else last.traces,
             state.learning, state.observations))
         lap("learning")
