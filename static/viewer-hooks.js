@@ -1,5 +1,5 @@
 // Inlined at the top of viser's client page by app/web/viewer.py, before viser's own script.
-// Three changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
+// Four changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
 // no GPU, as in the browser tests, in virtual machines and on many classroom machines), where
 // every pixel of every frame is computed on the CPU (docs/web.md, "What a frame costs in the
 // browser"). `window.rlprViewer` is for tests.
@@ -23,11 +23,26 @@
 //    software WebGL the fringes of the default scene cost ~3 ms of a 13-16 ms render (in one
 //    page, eight alternations of drawing them and not). There they are not drawn: the lines
 //    keep their colour and place, about a pixel thinner, with hard edges. With a GPU they are.
+//
+// 4. A person's input is answered in the next frame drawn. In software WebGL a frame keeps
+//    the page's one thread busy for 30-45 ms (most of it waiting for the frame's pixels), and
+//    a session playing fast sends a new scene every 33 ms, so a frame was nearly always being
+//    drawn when the server's answer to a typed value arrived: the answer waited for that
+//    frame, then took a frame of its own. Now, from a value typed or ticked in the panel (an
+//    "input" event) or a click on a button, until the batch that answers it arrives (the
+//    server marks every frame that answers a command: a hidden element whose HTML carries
+//    data-rlpr-answer, app.web.view), the page draws no frame, for at most ANSWER_WAIT_MS
+//    (100 ms); scene messages that arrive meanwhile are applied, and drawn with the answer,
+//    which is always drawn before a frame is held again. A playing scene skips a frame or so
+//    per input. Dragging a slider's handle (pointer events, not "input") is drawn as before.
+//    With a GPU a frame is cheap and nothing is held back. `answers` counts what happened;
+//    `answers.enabled = false` switches this off (for A/B probes).
 (() => {
   "use strict";
   const state = (window.rlprViewer = {
-    renderer: null, scene: null, backgroundQuad: null, webglRenderer: undefined,
+    renderer: null, scene: null, camera: null, backgroundQuad: null, webglRenderer: undefined,
     softwareWebGL: undefined,
+    answers: { enabled: true, awaited: 0, answered: 0, timedOut: 0, held: 0 },
   });
 
   // --- 1. no multisampling in software WebGL ---------------------------------------------
@@ -82,6 +97,68 @@
     });
   };
 
+  // --- 4. a person's input answered in the next frame drawn ------------------------------
+  const ANSWER_ATTRIBUTE = "data-rlpr-answer";
+  const ANSWER_WAIT_MS = 100;
+  const answers = state.answers;
+  let awaitingUntil = 0; // performance.now() until which no frame is drawn, 0: none awaited
+  let heldSinceDrawn = false; // a frame was held back and none drawn since
+  let heldTimer = null;
+  let drawNext = false; // an answer is drawn before any frame is held again
+  const onPanelInput = (event) => {
+    const target = event.target;
+    if (!(target instanceof Element) || target.closest("canvas") !== null) return;
+    if (event.type === "click" && target.closest("button") === null) return;
+    if (!answers.enabled || !isSoftwareWebGL()) return;
+    awaitingUntil = performance.now() + ANSWER_WAIT_MS;
+    answers.awaited++;
+  };
+  // "input": a value typed or ticked (not "change": Enter after typing commits a value the
+  // server already has, and nothing answers it); "click": buttons
+  for (const kind of ["input", "click"]) document.addEventListener(kind, onPanelInput, true);
+  const isAnswer = (message) => message.type === "GuiUpdateMessage" && message.updates
+    && typeof message.updates.content === "string" && message.updates.content.includes(ANSWER_ATTRIBUTE);
+  // viser receives its websocket's batches in a worker and posts them to the page
+  const NativeWorker = window.Worker;
+  if (typeof NativeWorker === "function") {
+    window.Worker = class extends NativeWorker {
+      constructor(...args) {
+        super(...args);
+        this.addEventListener("message", (event) => {
+          const data = event.data;
+          if (awaitingUntil !== 0 && data && data.type === "message_batch"
+              && Array.isArray(data.messages) && data.messages.some(isAnswer)) {
+            awaitingUntil = 0;
+            drawNext = true;
+            answers.answered++;
+          }
+        });
+      }
+    };
+  }
+  // true while a frame must wait for the answer; after the wait has run out, one frame is
+  // drawn even if nothing asks for one (viser's 250 ms of frames after a batch normally do)
+  const holdFrame = (renderer, scene, camera) => {
+    if (awaitingUntil === 0 || drawNext) return false;
+    const left = awaitingUntil - performance.now();
+    if (left <= 0) {
+      awaitingUntil = 0;
+      answers.timedOut++;
+      return false;
+    }
+    answers.held++;
+    heldSinceDrawn = true;
+    if (heldTimer === null) {
+      heldTimer = setTimeout(() => {
+        heldTimer = null;
+        requestAnimationFrame(() => {
+          if (heldSinceDrawn && !holdFrame(renderer, scene, camera)) renderer.render(scene, camera);
+        });
+      }, left + 1);
+    }
+    return true;
+  };
+
   const hub = window.__THREE_DEVTOOLS__ || (window.__THREE_DEVTOOLS__ = new EventTarget());
   hub.addEventListener("observe", (event) => {
     const renderer = event.detail;
@@ -96,7 +173,10 @@
       if (quad !== null) quad.visible = Boolean(quad.material.uniforms.enabled.value);
       if (scene.isScene) {
         state.scene = scene;
+        state.camera = camera;
         if (isSoftwareWebGL()) hideLineFringes(scene);
+        if (holdFrame(this, scene, camera)) return undefined;
+        heldSinceDrawn = drawNext = false;
       }
       return render.call(this, scene, camera);
     };

@@ -17,9 +17,10 @@ from browser_support import wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web import WebSettings
-from app.web.commands import Reset, Step
+from app.web.commands import Play, Reset, Step
 from app.web.live import LiveApp
 from app.web.session import Session
+from app.web.view import ANSWER_ATTRIBUTE
 
 pytestmark = pytest.mark.browser
 CONNECT_TIMEOUT_MS = 60_000
@@ -283,6 +284,16 @@ _FRINGES = ("() => { const v = window.rlprViewer; if (!v.scene) return null; let
             "return all > 0 && {all, shown}; }")
 
 
+# the hooks tell a GPU from software WebGL by the renderer's name alone: report a GPU's
+_FAKE_GPU = """(() => {
+  const getParameter = WebGLRenderingContext.prototype.getParameter;
+  WebGLRenderingContext.prototype.getParameter = function (name) {
+    return name === 0x9246 ? "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, OpenGL 4.5)"
+                           : getParameter.call(this, name);
+  };
+})();"""
+
+
 def _canvas_context(browser: BrowserContext, live: LiveApp) -> Any:
     """What the viewer's hooks decided about its WebGL renderer, and the canvas's MSAA."""
     page, _ = open_viewer(browser, live)
@@ -306,18 +317,94 @@ def test_software_webgl_draws_without_multisampling(
 
 def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -> None:
     # the probe's renderer name is all that tells a GPU from software WebGL: report one
-    browser.add_init_script("""(() => {
-      const getParameter = WebGLRenderingContext.prototype.getParameter;
-      WebGLRenderingContext.prototype.getParameter = function (name) {
-        return name === 0x9246 ? "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, OpenGL 4.5)"
-                               : getParameter.call(this, name);
-      };
-    })();""")
+    browser.add_init_script(_FAKE_GPU)
     context = _canvas_context(browser, live_app)
     fringes = context.pop("fringes")
     assert context == {"software": False, "name": "ANGLE (NVIDIA, NVIDIA GeForce RTX 3060, "
                        "OpenGL 4.5)", "antialias": True}
     assert fringes["shown"] == fringes["all"] > 0  # the lines keep their antialiasing
+
+
+_ANSWERS = "() => ({...window.rlprViewer.answers})"
+
+
+def _type_rho_values(browser: BrowserContext, live: LiveApp, values: list[int]) -> Any:
+    """Type each rho into its box on a playing session (each is in the session before the
+    next); what the viewer's hooks counted of inputs and their answers, before and after."""
+    page, viewer = open_viewer(browser, live)
+    session = the_session(live)
+    session.send(Play()).result(10)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function("() => window.rlprViewer.renderer !== null",
+                            timeout=CONNECT_TIMEOUT_MS)
+    number = slider_input(viewer, "rho (holes)")
+    before = frame.evaluate(_ANSWERS)
+    for rho in values:
+        number.select_text()
+        page.keyboard.insert_text(str(rho))
+        wait_for(lambda rho=rho: sessions(live)[0]["sim"]["rho"] == rho, what=f"rho = {rho}")
+    page.wait_for_timeout(300)  # longer than a wait for an answer can last
+    return before, frame.evaluate(_ANSWERS)
+
+
+def test_a_typed_value_is_answered_by_the_next_frame_drawn(
+    live_app: LiveApp, browser: BrowserContext
+) -> None:
+    """In software WebGL the page draws no frame between a change in the panel and the frame
+    that answers it (``static/viewer-hooks.js``, part 4): every commanded frame carries the
+    server's mark, and each typed value ends its wait by an answer, not by running out."""
+    before, after = _type_rho_values(browser, live_app, [12, 25, 7])
+    assert after["awaited"] - before["awaited"] == 3, (before, after)
+    assert after["answered"] - before["answered"] == 3, (before, after)
+    assert after["timedOut"] == before["timedOut"], (before, after)
+
+
+def test_a_gpu_holds_no_frame_back(live_app: LiveApp, browser: BrowserContext) -> None:
+    browser.add_init_script(_FAKE_GPU)
+    before, after = _type_rho_values(browser, live_app, [12, 25])
+    assert after == before  # nothing awaited, nothing held: a GPU's frames are cheap
+
+
+def test_a_frame_held_for_an_answer_that_never_comes_is_drawn_after_the_wait(
+    live_app: LiveApp, browser: BrowserContext
+) -> None:
+    page, _ = open_viewer(browser, live_app)  # paused: the page seldom draws unasked
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function("() => window.rlprViewer.camera !== null", timeout=CONNECT_TIMEOUT_MS)
+    page.wait_for_timeout(600)  # viser's frames after the last batch are over
+    for _ in range(3):
+        drawn = frame.evaluate("""async () => {
+          const v = window.rlprViewer, info = v.renderer.info.render, start = info.frame;
+          // an input in the panel that the server does not answer, then a frame asked for
+          const t0 = performance.now();
+          document.querySelector("input").dispatchEvent(new Event("input", {bubbles: true}));
+          v.renderer.render(v.scene, v.camera);
+          const held = info.frame === start;
+          const firstDrawn = await new Promise(done => {
+            const look = () => info.frame !== start ? done(performance.now() - t0)
+              : performance.now() - t0 > 2000 ? done(null) : requestAnimationFrame(look);
+            requestAnimationFrame(look);
+          });
+          return {held, firstDrawn};
+        }""")
+        # held back while the answer may come (100 ms), then drawn unasked
+        assert drawn["held"] and 100 <= drawn["firstDrawn"] <= 400, drawn
+        page.wait_for_timeout(300)
+
+
+def test_every_commanded_frame_carries_the_answer_mark(live_app: LiveApp,
+                                                       browser: BrowserContext) -> None:
+    open_viewer(browser, live_app)
+    session = the_session(live_app)
+    view = live_app.context.hub.view(session.id)
+    assert view is not None
+    marks = []
+    for _ in range(3):
+        session.send(Step()).result(10)
+        marks.append(wait_for(lambda: (c := view.info.answer.content) not in marks and c,
+                              what="a new answer mark"))
+    assert all(ANSWER_ATTRIBUTE in mark for mark in marks), marks
+    assert not view.info.answer.visible  # a mark, never shown
 
 
 _QUAD = ("() => { const q = window.rlprViewer.backgroundQuad; "

@@ -60,6 +60,14 @@ def status_html(state: SessionState) -> str:
     )
 
 
+ANSWER_ATTRIBUTE = "data-rlpr-answer"
+"""In the hidden HTML that every frame answering a command carries (the hooks look for it)."""
+
+
+def answer_html(count: int) -> str:
+    return f'<i {ANSWER_ATTRIBUTE}="{count}"></i>'
+
+
 def rate_markdown(rate: float, reduced: bool) -> str:
     """The panel's note when the server gives every tab fewer frames than it would like."""
     if not reduced:
@@ -94,6 +102,10 @@ class InfoPanel(TrainingListener):
             self.bits = gui.add_html("")
             self.q_bars = gui.add_html("")
             self.learning = gui.add_html("")
+            # Marks the frame that answers a command; never shown (static/viewer-hooks.js,
+            # part 4: in software WebGL the page waits for it before drawing again).
+            self.answer = gui.add_html("", visible=False)
+        self._answers = 0
         self._legend_folder = gui.add_folder("Legend", order=order + 0.1,
                                              expand_by_default=False)
         with self._legend_folder:
@@ -142,6 +154,9 @@ class InfoPanel(TrainingListener):
             self._world = frame.world
             self.legend.content = legend_html(frame.world.arrays.landmarks, state.sim.num_actions)
         self._show_rate(frame)
+        if frame.commanded:
+            self._answers += 1
+            self.answer.content = answer_html(self._answers)
         now = time.monotonic()
         if not frame.commanded and now - self._text_time < 1.0 / TEXT_RATE:
             return
