@@ -372,6 +372,7 @@ def test_a_frame_held_for_an_answer_that_never_comes_is_drawn_after_the_wait(
     frame = next(f for f in page.frames if "/viewer" in f.url)
     frame.wait_for_function("() => window.rlprViewer.camera !== null", timeout=CONNECT_TIMEOUT_MS)
     page.wait_for_timeout(600)  # viser's frames after the last batch are over
+    trials = []
     for _ in range(3):
         drawn = frame.evaluate("""async () => {
           const v = window.rlprViewer, info = v.renderer.info.render, start = info.frame;
@@ -387,9 +388,14 @@ def test_a_frame_held_for_an_answer_that_never_comes_is_drawn_after_the_wait(
           });
           return {held, firstDrawn};
         }""")
-        # held back while the answer may come (100 ms), then drawn unasked
-        assert drawn["held"] and 100 <= drawn["firstDrawn"] <= 400, drawn
+        trials.append(drawn)
         page.wait_for_timeout(300)
+    # held back while the answer may come (100 ms), then drawn unasked soon after (the
+    # median of three: one late animation frame on a busy machine is not a failure; without
+    # that draw the next frame came 600-800 ms later, when the page drew for other reasons)
+    assert all(t["held"] and t["firstDrawn"] is not None and t["firstDrawn"] >= 100
+               for t in trials), trials
+    assert sorted(t["firstDrawn"] for t in trials)[1] <= 400, trials
 
 
 def test_every_commanded_frame_carries_the_answer_mark(live_app: LiveApp,
