@@ -151,9 +151,8 @@
     if (heldTimer === null) {
       heldTimer = setTimeout(() => {
         heldTimer = null;
-        requestAnimationFrame(() => {
-          if (heldSinceDrawn && !holdFrame(renderer, scene, camera)) renderer.render(scene, camera);
-        });
+        // the wrapped render below holds it again while an answer is still awaited
+        requestAnimationFrame(() => { if (heldSinceDrawn) renderer.render(scene, camera); });
       }, left + 1);
     }
     return true;

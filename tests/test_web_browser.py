@@ -316,7 +316,6 @@ def test_software_webgl_draws_without_multisampling(
 
 
 def test_a_gpu_keeps_multisampling(live_app: LiveApp, browser: BrowserContext) -> None:
-    # the probe's renderer name is all that tells a GPU from software WebGL: report one
     browser.add_init_script(_FAKE_GPU)
     context = _canvas_context(browser, live_app)
     fringes = context.pop("fringes")

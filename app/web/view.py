@@ -21,8 +21,7 @@ import viser
 from app.web.controller import CurvePoint, TrainingListener, TransferResult
 from app.web.framecost import FrameCosts
 from app.web.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
-from app.web.panels import TEXT_STYLE as _TEXT_STYLE
-from app.web.panels import bits_html, learning_html, legend_html, q_bars_html
+from app.web.panels import TEXT_STYLE, bits_html, learning_html, legend_html, q_bars_html
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
@@ -49,7 +48,7 @@ def status_html(state: SessionState) -> str:
              else f"{state.steps_per_second:g} steps/s")
     e = html.escape
     return (
-        f"<div{_TEXT_STYLE}><b>{e(state.world)}</b> · episode {state.episode} · step "
+        f"<div{TEXT_STYLE}><b>{e(state.world)}</b> · episode {state.episode} · step "
         f"{state.steps} · <b>{e(state.status)}</b> · return {state.episode_return:+.2f}<br>"
         f"pose ({x:.2f}, {y:.2f}, {theta:+.2f} rad) · "
         f"{'playing' if state.playing else 'paused'} at {speed}{note}<br>"
