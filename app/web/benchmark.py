@@ -21,7 +21,9 @@ Figures:
 * ``web_20_tabs_min_fps``, ``web_20_tabs_server_cores`` (and ``_steps_per_s``,
   ``_server_us_per_frame``): 20 tabs with a session each, playing at 50 steps/s;
 * ``web_40_tabs_min_fps``, ``web_40_tabs_workers2_min_fps``: 40 such tabs on one process
-  and with ``--workers 2``; ``web_40_tabs_workers_ratio`` the second over the first;
+  and with ``--workers 2``; ``web_40_tabs_workers_ratio`` the second over the first, and
+  ``web_40_tabs_workers_ratio_ceiling`` the most that ratio can be: no tab gets more than the
+  served app's frame rate (30 frames/s), so over one process's rate;
 * ``web_viewers_lost``: websocket viewers, over all these runs, whose connection ended
   before the run did (each is warned about with its error; its frames count as received,
   so a lost viewer lowers the minimum of its run).
@@ -39,6 +41,10 @@ import httpx
 
 from app.web.bench_browser import first_frame_seconds, slider_latency
 from app.web.bench_clients import ServedApp, Viewer, served, tree_cpu_seconds
+from app.web.settings import WebSettings
+
+FRAME_RATE: float = WebSettings.model_fields["frame_rate"].default
+"""Frames/s a tab gets at most from the served app (``WebSettings.frame_rate``, 30)."""
 
 TAB_SPEED = 50.0  # steps/s of each tab's session
 SETTLE = 3.0  # s between starting to play and counting (the frame clock finds its rate)
@@ -147,8 +153,9 @@ def measure_web(quick: bool = False) -> dict[str, float]:
         results[f"{key}_min_fps"] = forty["min_frames_per_s"]
         results[f"{key}_mean_fps"] = forty["mean_frames_per_s"]
         results[f"{key}_server_cores"] = forty["server_cores"]
-    results["web_40_tabs_workers_ratio"] = (results["web_40_tabs_workers2_min_fps"]
-                                            / max(results["web_40_tabs_min_fps"], 1e-9))
+    one_process = max(results["web_40_tabs_min_fps"], 1e-9)
+    results["web_40_tabs_workers_ratio"] = results["web_40_tabs_workers2_min_fps"] / one_process
+    results["web_40_tabs_workers_ratio_ceiling"] = FRAME_RATE / one_process
     results["web_viewers_lost"] = sum(run["viewers_lost"] for run in runs)
     return results
 
