@@ -28,6 +28,7 @@ from app.web.commands import (
     SetWorld,
     Step,
 )
+from app.web.panels import text_html
 from app.web.session import SessionState
 from app.web.view import status_html
 from app.web.worlds import WorldView, list_world_names, load_world_view
@@ -107,7 +108,7 @@ class ControlPanel:
                     with_status: bool) -> viser.GuiFolderHandle:
         folder = gui.add_folder("Simulation", order=0)
         with folder:
-            self.status = gui.add_html("connecting…") if with_status else None
+            self.status = gui.add_html(text_html("connecting…")) if with_status else None
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, color="green")
             self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             self.step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)

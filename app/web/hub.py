@@ -28,6 +28,7 @@ from app.web.explore import ExplorePanel
 from app.web.frameclock import FrameClock
 from app.web.jobs import JobPool
 from app.web.memory import release_memory
+from app.web.panels import text_html
 from app.web.scene import configure_viewer_camera
 from app.web.session import Session
 from app.web.settings import WebSettings
@@ -307,7 +308,7 @@ class SessionHub:
         view, _ = self._attach(session, self._server.scene, self._server.gui,
                                self._server.atomic, self._server.flush,
                                self._fit_all_cameras)
-        view.info.status.content = "<b>Shared session</b> · starting…"
+        view.info.status.content = text_html("<b>Shared session</b> · starting…")
         session.start()
 
     def _fit_all_cameras(self, world: WorldView) -> None:

@@ -27,9 +27,14 @@ from rlpr.regions import Variant, num_tau_prime_bits
 from sim.config import ACTION_NAMES
 
 _FONT = "font: 12px system-ui, sans-serif"
-TEXT_STYLE = ' style="font-size:0.875em;line-height:1.45;padding:0 0.857em 0.714em"'
-"""The panel's running text as HTML, laid out as viser 1.1.1 lays out its markdown (its text
-size and line height, its padding: measured in the page), so the two look the same."""
+_TEXT_STYLE = "font-size:0.875em;line-height:1.45;padding:0 0.857em 0.714em"
+
+
+def text_html(inner: str) -> str:
+    """The panel's running text as HTML (``inner`` is HTML already), laid out as viser 1.1.1
+    lays out its markdown (its text size and line height, its padding: measured in the page),
+    so the two look the same."""
+    return f'<div style="{_TEXT_STYLE}">{inner}</div>'
 
 
 def _rgb(colour: Sequence[int]) -> str:
@@ -136,5 +141,5 @@ def q_bars_html(fine: np.ndarray, coarse: np.ndarray, *, grlpr: bool, action: in
 
 def learning_html(td_error: float, traces: int, learning: bool, observations: int) -> str:
     mode = "learn mode (epsilon-greedy, Q(lambda))" if learning else "test mode (greedy)"
-    return (f"<div{TEXT_STYLE}>{mode} · TD error <b>{td_error:+.4f}</b> · live traces "
-            f"<b>{traces}</b> · table rows <b>{observations}</b></div>")
+    return text_html(f"{mode} · TD error <b>{td_error:+.4f}</b> · live traces <b>{traces}</b>"
+                     f" · table rows <b>{observations}</b>")

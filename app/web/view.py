@@ -21,7 +21,7 @@ import viser
 from app.web.controller import CurvePoint, TrainingListener, TransferResult
 from app.web.framecost import FrameCosts
 from app.web.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
-from app.web.panels import TEXT_STYLE, bits_html, learning_html, legend_html, q_bars_html
+from app.web.panels import bits_html, learning_html, legend_html, q_bars_html, text_html
 from app.web.scene import RobotPose, WorldScene
 from app.web.session import Frame, SessionState
 from app.web.worlds import WorldView
@@ -47,15 +47,15 @@ def status_html(state: SessionState) -> str:
     speed = ("as fast as possible" if state.steps_per_second is None
              else f"{state.steps_per_second:g} steps/s")
     e = html.escape
-    return (
-        f"<div{TEXT_STYLE}><b>{e(state.world)}</b> · episode {state.episode} · step "
+    return text_html(
+        f"<b>{e(state.world)}</b> · episode {state.episode} · step "
         f"{state.steps} · <b>{e(state.status)}</b> · return {state.episode_return:+.2f}<br>"
         f"pose ({x:.2f}, {y:.2f}, {theta:+.2f} rad) · "
         f"{'playing' if state.playing else 'paused'} at {speed}{note}<br>"
         f"reading {e(state.reading)} · noise: {noise} prolongation {sim.prolongation:.2f} m · "
         f"sigma {sim.sigma:.2f}<br>"
         f"policy: {e(state.policy)} · goals {state.goals} · collisions {state.collisions} · "
-        f"{state.detected_lines} detected pieces</div>"
+        f"{state.detected_lines} detected pieces"
     )
 
 
@@ -96,7 +96,7 @@ class InfoPanel(TrainingListener):
         self.costs = FrameCosts()  # the curve's updates (the view's laps share it)
         self._folder = gui.add_folder("What the robot sees", order=order)
         with self._folder:
-            self.status = gui.add_html("connecting…")
+            self.status = gui.add_html(text_html("connecting…"))
             self.rate_note = gui.add_markdown("", visible=False)
             self.bits = gui.add_html("")
             self.q_bars = gui.add_html("")
