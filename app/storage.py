@@ -23,6 +23,7 @@ import json
 import os
 import re
 import threading
+import time
 import zipfile
 import zlib
 from collections.abc import Iterator
@@ -41,6 +42,7 @@ from rlpr.policy import atomic_write_bytes, load_policy
 from rlpr.runs import read_config, read_curves
 from rlpr.training import TestBlock
 from rlpr.transfer import load_transferred
+from sim.atomic import TEMP_SUFFIX
 from sim.loading import WORLDS_DIR, WorldError, load_world, parse_world
 from sim.world import NAME_PATTERN, Problem, World
 
@@ -49,6 +51,9 @@ MAX_POLICY_UPLOAD = 64 * 1024 * 1024
 MAX_POLICY_UNPACKED = 256 * 1024 * 1024
 """Largest total the arrays of an uploaded policy may unpack to (no decompression bombs)."""
 MAX_POLICY_MEMBERS = 16
+STALE_TEMP_SECONDS = 3600.0
+"""A hidden ``*.tmp`` file this old is what a write left when its process died (writes take
+seconds): :meth:`Storage.remove_stale_temp_files` removes it."""
 RESERVED_NAMES = frozenset(
     {"schema", "con", "prn", "aux", "nul"} | {f"{d}{i}" for d in ("com", "lpt") for i in range(10)}
 )
@@ -187,6 +192,31 @@ class Storage:
     @property
     def runs_dir(self) -> Path:
         return self.root / "runs"
+
+    def remove_stale_temp_files(self, older_than: float = STALE_TEMP_SECONDS) -> list[Path]:
+        """Remove what writes left half-done when their process was killed (an upload's staged
+        copy, an atomic write's temp file: hidden ``*.tmp`` files, never listed, never read)
+        if older than ``older_than`` seconds, in the folders this storage writes; a write in
+        progress, in this process or another, is younger. Returns what it removed."""
+        folders = [self.worlds_dir, self.policies_dir]
+        if self.runs_dir.is_dir():
+            runs = [p for p in self.runs_dir.iterdir() if p.is_dir()]
+            folders += runs + [p / "checkpoints" for p in runs]
+        now = time.time()
+        removed = []
+        for folder in folders:
+            if not folder.is_dir():
+                continue
+            for path in folder.iterdir():
+                try:
+                    stale = (path.name.startswith(".") and path.name.endswith(TEMP_SUFFIX)
+                             and path.is_file() and now - path.stat().st_mtime > older_than)
+                    if stale:
+                        path.unlink()
+                        removed.append(path)
+                except OSError:  # gone meanwhile, or not ours to remove: leave it
+                    continue
+        return removed
 
     # --- worlds ----------------------------------------------------------------------------
 
@@ -358,7 +388,7 @@ class Storage:
         if curves_path.is_file():
             try:
                 curves = read_curves(curves_path)
-            except (OSError, ValueError, KeyError, TypeError) as error:
+            except (OSError, ValueError, KeyError, TypeError, ArithmeticError) as error:
                 problems.append(f"curves.csv does not read: {type(error).__name__}: {error}")
         else:
             problems.append("no curves.csv yet")
@@ -404,7 +434,7 @@ def _unlink(path: Path, what: str) -> None:
 def _read_json_object(path: Path) -> dict[str, Any]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # RecursionError: nested past the parser's depth
         return {}
     return data if isinstance(data, dict) else {}
 

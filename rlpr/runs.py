@@ -56,7 +56,7 @@ def read_config(out: Path) -> dict[str, Any]:
     """DIR/config.json, or {} when there is none or it is unreadable."""
     try:
         data = json.loads((out / "config.json").read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # RecursionError: nested past the parser's depth
         return {}
     return data if isinstance(data, dict) else {}
 

@@ -12,6 +12,32 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
+TEMP_SUFFIX = ".tmp"
+"""Temp files are ``.<name>.<random>.tmp`` beside their target (hidden, so never listed)."""
+
+
+def _read_umask_by_setting() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+_UMASK_AT_IMPORT = _read_umask_by_setting()  # at import: before the threads that write files
+
+
+def process_umask() -> int:
+    """The process's umask, read without setting it: ``os.umask`` can only read it by setting
+    it, and a file another thread creates in that moment would get mode 0666 (Linux's
+    ``/proc/self/status``; elsewhere the umask at import)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return _UMASK_AT_IMPORT
+
 
 def atomic_write(path: Path | str, write: Callable[[BinaryIO], object]) -> None:
     """Call ``write(file)`` on a temp file in the same folder, fsync it, rename it over ``path``.
@@ -20,11 +46,9 @@ def atomic_write(path: Path | str, write: Callable[[BinaryIO], object]) -> None:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TEMP_SUFFIX)
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
+        os.fchmod(fd, 0o666 & ~process_umask())
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()

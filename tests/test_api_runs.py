@@ -71,3 +71,17 @@ def test_damaged_run_files_are_problems_not_errors(client: TestClient, tmp_path:
     detail = client.get("/api/runs/nan").json()
     assert detail["curves"] == [ROWS[1]]
     assert "non-finite" in detail["problems"][0]
+
+
+def test_a_huge_episode_or_a_config_nested_past_the_parser_is_a_problem(
+        client: TestClient, tmp_path: Path) -> None:
+    """An episode of 1e400 (inf as an int) and a config.json nested 100,000 deep answered 500."""
+    _run(tmp_path / "runs" / "huge", rows=[dict(ROWS[0], episode="1e400")])  # type: ignore[dict-item]
+    detail = client.get("/api/runs/huge")
+    assert detail.status_code == 200, detail.text
+    assert "curves.csv does not read" in detail.json()["problems"][0]
+    _run(tmp_path / "runs" / "deep")
+    (tmp_path / "runs" / "deep" / "config.json").write_text("[" * 100_000 + "]" * 100_000)
+    assert client.get("/api/runs").status_code == 200
+    deep = client.get("/api/runs/deep")
+    assert deep.status_code == 200 and deep.json()["config"] == {}

@@ -123,3 +123,41 @@ def test_a_writer_killed_mid_save_leaves_the_old_or_the_new_file(tmp_path: Path)
             for leftover in leftovers:
                 leftover.unlink()
     assert mid_write >= 3, f"only {mid_write} of {kills} kills landed inside the final write"
+
+
+def test_what_killed_writes_left_is_removed_after_an_hour_only(tmp_path: Path) -> None:
+    """A server killed mid-upload left its staged copy (3.5 MB each) for good."""
+    storage = Storage(tmp_path)
+    (tmp_path / "policies").mkdir()
+    (tmp_path / "runs" / "r1" / "checkpoints").mkdir(parents=True)
+    old = [tmp_path / "policies" / ".upload-victim-19266-1.tmp",
+           tmp_path / "runs" / "r1" / "checkpoints" / ".policy-0000100.npz.x1y2.tmp"]
+    young = tmp_path / "policies" / ".upload-busy-1-2.tmp"  # a write in progress
+    kept = [young, tmp_path / "policies" / "p.npz", tmp_path / "policies" / "old.tmp"]
+    for path in old + kept:
+        path.write_bytes(b"x")
+    hour_ago = time.time() - 3700
+    for path in [*old, kept[1], kept[2]]:
+        os.utime(path, (hour_ago, hour_ago))
+    assert sorted(storage.remove_stale_temp_files()) == sorted(old)
+    assert all(p.exists() for p in kept) and not any(p.exists() for p in old)
+
+
+def test_reading_the_umask_leaves_it_alone(monkeypatch: pytest.MonkeyPatch,
+                                           tmp_path: Path) -> None:
+    """``os.umask`` reads the mask only by setting it: a file another thread made meanwhile got
+    mode 0666. Atomic writes read it from /proc instead, never setting it."""
+    from sim import atomic
+
+    before = os.umask(0o027)
+    try:
+        def no_setting(_mask: int) -> int:
+            raise AssertionError("the umask was set")
+
+        monkeypatch.setattr(atomic.os, "umask", no_setting)
+        assert atomic.process_umask() == 0o027
+        atomic.atomic_write_bytes(tmp_path / "probe", b"x")
+        assert (tmp_path / "probe").stat().st_mode & 0o777 == 0o640
+    finally:
+        monkeypatch.undo()
+        os.umask(before)

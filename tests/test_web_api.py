@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import logging
 import socket
 from collections.abc import Iterator
 
@@ -53,6 +55,73 @@ def test_bad_commands_are_422(shared_client: TestClient) -> None:
             "/api/sessions/shared/commands", json=body, headers={"X-Presenter-Token": TOKEN}
         )
         assert response.status_code == 422, body
+
+
+@pytest.mark.parametrize(("body", "field"), [
+    ('{"command": "speed", "steps_per_second": NaN}', "steps_per_second"),
+    ('{"command": "speed", "steps_per_second": -Infinity}', "steps_per_second"),
+    ('{"command": "step", "count": Infinity}', "count"),
+    ('{"command": "step", "count": 1e999}', "count"),
+    ('{"command": "step", "cout": 3}', "cout"),
+])
+def test_a_bad_number_or_a_misspelt_field_is_a_422_naming_it(
+        shared_client: TestClient, body: str, field: str, caplog: pytest.LogCaptureFixture) -> None:
+    """Python's JSON parser takes NaN and Infinity; FastAPI's own 422 then failed to encode
+    them and answered 500 (with two tracebacks in the log). A misspelt field took its default."""
+    with caplog.at_level(logging.ERROR):
+        response = shared_client.post(
+            "/api/sessions/shared/commands", content=body,
+            headers={"Content-Type": "application/json", "X-Presenter-Token": TOKEN})
+    assert response.status_code == 422, response.text
+    answer = response.json()
+    assert answer["detail"].startswith(f"{field}: "), answer
+    assert answer["problems"][0]["location"] == field
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR]
+    assert shared_client.get("/api/sessions/shared").json()["total_steps"] == 0
+
+
+def test_a_body_that_does_not_parse_says_why(shared_client: TestClient) -> None:
+    headers = {"Content-Type": "application/json", "X-Presenter-Token": TOKEN}
+    url = "/api/sessions/shared/commands"
+    huge = shared_client.post(url, content='{"command": "step", "count": ' + "9" * 5000 + "}",
+                              headers=headers)
+    assert huge.status_code == 400 and "digits" in huge.json()["detail"]
+    bytes_ = shared_client.post(url, content=b'{"command": "st\xffep"}', headers=headers)
+    assert bytes_.status_code == 400 and "utf-8" in bytes_.json()["detail"]
+
+
+def test_a_non_ascii_presenter_token_is_refused_not_an_error(shared_client: TestClient) -> None:
+    """``secrets.compare_digest`` raises on non-ASCII text: it answered 500."""
+    for token in ("ünicode", "x" * 300 + "é"):
+        refused = shared_client.post("/api/sessions/shared/commands", json={"command": "step"},
+                                     headers={"X-Presenter-Token": token.encode()})
+        assert refused.status_code == 403, refused.text
+
+
+def test_a_client_leaving_mid_upload_is_no_error(client: TestClient,
+                                                 caplog: pytest.LogCaptureFixture) -> None:
+    """A body cut off by the client (curl -m, Ctrl+C during an upload): nothing kept, nothing
+    logged as an error (it logged ~130 lines of two tracebacks)."""
+    app = client.app
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST",
+             "scheme": "http", "path": "/api/worlds", "raw_path": b"/api/worlds",
+             "query_string": b"", "root_path": "", "client": ("127.0.0.1", 5000),
+             "server": ("127.0.0.1", 80),
+             "headers": [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"),
+                         (b"content-length", b"1000")]}
+    parts = [{"type": "http.request", "body": b'{"name": "cut', "more_body": True},
+             {"type": "http.disconnect"}]
+
+    async def receive() -> dict[str, object]:
+        return parts.pop(0) if parts else {"type": "http.disconnect"}
+
+    async def send(_message: object) -> None:
+        pass
+
+    with caplog.at_level(logging.ERROR):
+        asyncio.run(app(scope, receive, send))  # type: ignore[arg-type]
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR]
+    assert "cut" not in [w["name"] for w in client.get("/api/worlds").json()]
 
 
 def test_shared_mode_needs_the_presenter_token(shared_client: TestClient) -> None:

@@ -54,9 +54,13 @@ class ApiState:
 
     def token_ok(self, presented: str | None) -> bool:
         """Whether ``presented`` is this server's token (constant-time comparison)."""
-        if self.token is None or presented is None:
-            return False
-        return secrets.compare_digest(presented.encode(), self.token.encode())
+        return self.token is not None and same_token(presented, self.token)
+
+
+def same_token(presented: str | None, expected: str) -> bool:
+    """Whether ``presented`` is ``expected``, compared in constant time. As bytes: on ``str``
+    :func:`secrets.compare_digest` raises for any non-ASCII character, which anyone can type."""
+    return presented is not None and secrets.compare_digest(presented.encode(), expected.encode())
 
 
 def get_api_state(request: Request) -> ApiState:

@@ -8,10 +8,15 @@ no generated request reaches it.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 
 from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse
+from fastapi.exception_handlers import http_exception_handler
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
 from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException
+from starlette.requests import ClientDisconnect
 
 from app.storage import (
     AlreadyExists,
@@ -67,6 +72,66 @@ async def _storage_error(_request: Request, error: Exception) -> JSONResponse:
     return error_response(status_of(error), str(error), problems)
 
 
+def _location(loc: Sequence[object]) -> str:
+    """``('body', 'walls', 3, 'end')`` -> ``'walls[3].end'``; the request's own part is named
+    only when it is not the body (``'header x-presenter-token'``)."""
+    parts = list(loc)
+    prefix = ""
+    if parts and parts[0] in ("path", "query", "header", "cookie"):
+        prefix = f"{parts.pop(0)} "
+    elif parts and parts[0] == "body":
+        parts.pop(0)
+    text = ""
+    for part in parts:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return prefix + (text or "body")
+
+
+def _cut(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _found(value: object) -> str:
+    """What was sent, as text (never as JSON: a NaN there would make the answer itself
+    fail), cut to 80 characters."""
+    return _cut(repr(value), 80)
+
+
+async def _invalid_request(_request: Request, error: Exception) -> JSONResponse:
+    """A request that fails its route's schema: 422 in the one error shape, its first problem
+    in ``detail``. FastAPI's own answer repeats the input as JSON, which fails for NaN and
+    Infinity (Python's JSON parser takes them) and answered 500."""
+    assert isinstance(error, RequestValidationError)
+    problems = [ProblemOut(location=_location(item.get("loc", ())),
+                           expected=str(item.get("msg", "a valid value")).removeprefix(
+                               "Value error, "),
+                           found=_found(item.get("input")))
+                for item in error.errors()] or [ProblemOut(location="body",
+                                                           expected="a valid request",
+                                                           found="?")]
+    first = problems[0]
+    more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+    return error_response(422, f"{first.location}: {first.expected}{more}", problems)
+
+
+async def _http_error(request: Request, error: Exception) -> Response:
+    """FastAPI's 400 for a body it could not parse says only that; this one adds why (a
+    5,000-digit number, bytes that are not UTF-8)."""
+    assert isinstance(error, HTTPException)
+    cause = error.__cause__
+    if error.status_code == 400 and error.detail == "There was an error parsing the body" \
+            and cause is not None:
+        return error_response(400, f"the body is not valid JSON: {_cut(str(cause), 200)}")
+    return await http_exception_handler(request, error)
+
+
+async def _client_gone(request: Request, _error: Exception) -> Response:
+    """The client hung up while sending its body: nobody is left to answer, nothing was kept
+    (writes are atomic), and it is no error of the server's."""
+    log.debug("client left during %s %s", request.method, request.url.path)
+    return Response(status_code=400)
+
+
 async def _unexpected(request: Request, error: Exception) -> JSONResponse:
     log.error("unexpected error in %s %s", request.method, request.url.path,
               exc_info=(type(error), error, error.__traceback__))
@@ -75,6 +140,9 @@ async def _unexpected(request: Request, error: Exception) -> JSONResponse:
 
 def add_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(StorageError, _storage_error)
+    app.add_exception_handler(RequestValidationError, _invalid_request)
+    app.add_exception_handler(HTTPException, _http_error)
+    app.add_exception_handler(ClientDisconnect, _client_gone)
     app.add_exception_handler(Exception, _unexpected)
 
 

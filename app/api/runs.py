@@ -104,7 +104,7 @@ def _json_safe(config: dict[str, Any]) -> dict[str, Any]:
     """config.json as read, without NaN/Infinity (json.loads accepts them; JSON does not)."""
     try:
         text = json.dumps(config, allow_nan=False)
-    except ValueError:
+    except (ValueError, RecursionError):
         return {}
     safe: dict[str, Any] = json.loads(text)
     return safe

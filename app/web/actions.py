@@ -9,6 +9,7 @@ import logging
 import math
 import re
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import viser
@@ -97,8 +98,9 @@ class ActionPanel:
             names = self._controller.policy_names()
             self.saved = gui.add_dropdown("Saved policies", names or ("(none)",))
             self.load = gui.add_button("Load policy", icon=viser.Icon.FOLDER_OPEN)
+            # the name, never the server's folders: every viewer reads this (as /api/health)
             self.policy_message = gui.add_markdown(
-                f"Policies live in `{self._controller.storage.policies_dir}`.")
+                "Policies live in the server's data folder, `policies/`.")
         self.train.on_click(lambda _: self._on_train())
         self.save.on_click(lambda _: self._on_save())
         self.load.on_click(lambda _: self._on_load())
@@ -113,11 +115,11 @@ class ActionPanel:
 
     def _on_save(self) -> None:
         try:
-            path = self._controller.save(str(self.policy_name.value).strip())
+            path = Path(self._controller.save(str(self.policy_name.value).strip()))
         except Exception as error:
             self.policy_message.content = f"**Not saved:** {first_line(error)}"
             return
-        self.policy_message.content = f"Saved `{path}`."
+        self.policy_message.content = f"Saved policy `{path.stem}` (`policies/{path.name}`)."
         self._refresh_saved()
 
     def _refresh_saved(self) -> None:

@@ -3,15 +3,14 @@ runs are in :mod:`app.api`)."""
 
 from __future__ import annotations
 
-import secrets
 from concurrent.futures import CancelledError
 from typing import Annotated, Literal
 
 import viser
 from fastapi import APIRouter, Header, HTTPException
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from app.api.deps import WriteAccess
+from app.api.deps import WriteAccess, same_token
 from app.api.guard import media_type
 from app.web.context import Context, SessionLike
 from app.web.demos import DEMOS
@@ -53,11 +52,13 @@ class Health(BaseModel):
 class CommandRequest(BaseModel):
     """One command for a session, taking effect before its next step."""
 
+    model_config = ConfigDict(extra="forbid")  # a misspelt field is an error, not a default
+
     command: Literal["play", "pause", "step", "reset", "speed", "reading"]
     count: int = Field(1, ge=1, le=10_000, description="Steps to take (command 'step').")
     steps_per_second: float | None = Field(
-        10.0, gt=0, le=1e6, description="Speed (command 'speed'); null = as fast as possible."
-    )
+        10.0, gt=0, le=1e6, allow_inf_nan=False,
+        description="Speed (command 'speed'); null = as fast as possible.")
     reading: str | None = Field(
         None, max_length=100, description="Command 'reading': simulate and learn under this "
         "named reading (GET /api/health lists them); a new, empty learner, world and noise "
@@ -135,9 +136,8 @@ def session_command(
     writes need the API token (docs/api.md), so does this; in shared mode the presenter token
     must come in the ``X-Presenter-Token`` header too."""
     session = _session(context, session_id)
-    if context.settings.shared and not secrets.compare_digest(
-        x_presenter_token or "", context.settings.presenter_token
-    ):
+    if context.settings.shared and not same_token(x_presenter_token,
+                                                  context.settings.presenter_token):
         raise HTTPException(403, "shared mode: only the presenter (X-Presenter-Token) may steer")
     try:
         return session.send(request.to_command()).result(timeout=COMMAND_TIMEOUT)

@@ -184,7 +184,8 @@ class Viewer:
     ``error`` says why its connection ended before it was told to stop (None while it did
     not): such a viewer counts no more frames."""
 
-    def __init__(self) -> None:
+    def __init__(self, headers: dict[str, str] | None = None) -> None:
+        self.headers = headers or {}  # e.g. the relay key, for a viser port (app/web/viserguard)
         self.frames = 0
         self.counting = False
         self.connected = asyncio.Event()
@@ -206,6 +207,7 @@ class Viewer:
 
     async def _run(self, url: str, stop: asyncio.Event) -> None:
         async with websockets.connect(url.replace("http", "ws", 1) + "viewer", max_size=None,
+                                      additional_headers=self.headers,
                                       subprotocols=[websockets.Subprotocol("viser-v1.1.1")]) as ws:
             await ws.send(camera_message())
             self.connected.set()

@@ -31,15 +31,17 @@ from app.web.main import new_viser_server
 from app.web.scene import configure_viewer
 from app.web.session import Session
 from app.web.settings import WebSettings
+from app.web.viserguard import relay_key
 from app.web.worlds import load_world_view
 
 _VIEWER = """
-import asyncio, sys
+import asyncio, os, sys
 from app.web.bench_clients import Viewer
+from app.web.viserguard import RELAY_HEADER
 
 async def main() -> None:
     stop = asyncio.Event()
-    viewer = Viewer()
+    viewer = Viewer({RELAY_HEADER: os.environ["RLPR_RELAY_KEY"]})
     task = asyncio.create_task(viewer.run(sys.argv[1], stop))
     await asyncio.sleep(float(sys.argv[2]))
     stop.set()
@@ -82,8 +84,8 @@ def _one_run(speed: float | None, seconds: float) -> dict[str, float]:
     server.on_client_connect(hub.on_connect)
     server.on_client_disconnect(hub.on_disconnect)
     url = f"http://127.0.0.1:{server.get_port()}/"
-    viewer = subprocess.Popen([sys.executable, "-c", _VIEWER, url,
-                               str(seconds + 30)], env={**os.environ, "PYTHONPATH": os.getcwd()})
+    env = {**os.environ, "PYTHONPATH": os.getcwd(), "RLPR_RELAY_KEY": relay_key(server) or ""}
+    viewer = subprocess.Popen([sys.executable, "-c", _VIEWER, url, str(seconds + 30)], env=env)
     try:
         return _measure(hub, server, speed, seconds)
     finally:

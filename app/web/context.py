@@ -19,6 +19,8 @@ from app.web.editor import EditorRegistry
 from app.web.jobs import JobInfo
 from app.web.session import SessionState
 from app.web.settings import WebSettings
+from app.web.viewer import Upstream
+from app.web.viserguard import relay_key
 from app.web.worlds import WorldView
 
 
@@ -56,17 +58,17 @@ class WebContext:
     jobs: Jobs
     storage: Storage | None = None  # the one the REST API uses (app.state.api.storage)
     editors: EditorRegistry | None = None  # the world editor of every tab
-    route: Callable[[], AbstractContextManager[int]] | None = None
-    """The viser port a new viewer websocket goes to, held while it is open (None: this
+    route: Callable[[], AbstractContextManager[Upstream]] | None = None
+    """The viser server a new viewer websocket goes to, held while it is open (None: this
     process's own viser server)."""
 
     @contextlib.contextmanager
-    def viewer_port(self) -> Iterator[int]:
+    def viewer_port(self) -> Iterator[Upstream]:
         if self.route is not None:
-            with self.route() as port:
-                yield port
+            with self.route() as upstream:
+                yield upstream
         elif self.viser_server is not None:
-            yield self.viser_server.get_port()
+            yield Upstream(self.viser_server.get_port(), relay_key(self.viser_server))
         else:
             raise RuntimeError("no viewer backend")
 

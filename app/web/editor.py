@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import functools
 import math
-import secrets
 import threading
 import time
 from collections.abc import Callable
@@ -28,6 +27,7 @@ from typing import Any, cast
 
 import viser
 
+from app.api.deps import same_token
 from app.storage import Storage, StorageError
 from app.web.editor_problems import EditorProblem, highlights
 from app.web.editor_scene import EditorScene, SceneEvents
@@ -332,8 +332,8 @@ class ClientEditor(SceneEvents):
         problems); then ``on_saved(name)``."""
         if self._read_only:
             raise EditError("saving is off on this server (writes need a token it lacks)")
-        if self._write_token is not None and not secrets.compare_digest(
-                str(self.token.value).encode(), self._write_token.encode()):
+        if self._write_token is not None and not same_token(str(self.token.value),
+                                                            self._write_token):
             raise EditError("saving needs the server's write token (printed at its start)")
         try:
             world = self.state.to_world()

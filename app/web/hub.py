@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import logging
-import secrets
 import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -20,6 +19,7 @@ from typing import Protocol
 
 import viser
 
+from app.api.deps import same_token
 from app.storage import Storage, default_data_dir
 from app.web.actions import ActionPanel
 from app.web.controller import SessionController
@@ -369,7 +369,7 @@ class SessionHub:
         button = client.gui.add_button("Become presenter", order=-0.8)
 
         def take_over(_: viser.GuiEvent) -> None:
-            if secrets.compare_digest(token.value.strip(), self._settings.presenter_token):
+            if same_token(token.value.strip(), self._settings.presenter_token):
                 self._make_presenter(client)
             else:
                 note.content = "Viewing the presenter's session. **Wrong token.**"

@@ -27,7 +27,7 @@ from app.api import ApiState, BodyLimit, add_error_handlers, routers
 from app.api.deps import is_loopback
 from app.api.guard import HostGuard, served_hosts
 from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
-from app.web import api, viserfix
+from app.web import api, viserfix, viserguard
 from app.web.access import ViewerAccess
 from app.web.context import WebContext
 from app.web.cores import tune_interpreter
@@ -73,7 +73,9 @@ def new_viser_server(label: str | None = None) -> viser.ViserServer:
     asyncio.set_event_loop_policy(asyncio.DefaultEventLoopPolicy())
     try:
         with contextlib.redirect_stdout(io.StringIO()):
-            return viser.ViserServer(host="127.0.0.1", port=0, label=label, verbose=False)
+            # only our relay, with the server's key, may connect (app/web/viserguard.py)
+            return viserguard.keyed(lambda: viser.ViserServer(
+                host="127.0.0.1", port=0, label=label, verbose=False))
     finally:
         asyncio.set_event_loop_policy(policy)
 
@@ -153,6 +155,8 @@ def stop_context(context: WebContext) -> None:
 
 def create_app(settings: WebSettings) -> FastAPI:
     storage = Storage(settings.data_dir or default_data_dir())
+    for path in storage.remove_stale_temp_files():
+        log.info("removed %s: left by a write that never finished", path.name)
     # a user world by name, else a shipped one or a path; raises ValueError for a bad world
     world = load_world_view(storage.world_source(settings.world))
 

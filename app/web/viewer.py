@@ -29,11 +29,20 @@ from websockets.asyncio.client import ClientConnection
 from websockets.typing import Subprotocol
 
 from app.web.access import ViewerAccess
+from app.web.viserguard import relay_headers
 from app.web.worlds import REPO_ROOT
 
 VISER_BUILD_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
 VIEWER_HOOKS = REPO_ROOT / "static" / "viewer-hooks.js"
 _MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # what viser's own server accepts
+
+
+@dataclass(frozen=True)
+class Upstream:
+    """A viser server's loopback port, and the key it wants from the relay (None: none)."""
+
+    port: int
+    key: str | None = None
 
 
 @dataclass(frozen=True)
@@ -75,10 +84,10 @@ def viewer_page_response(request: Request) -> Response:
     return HTMLResponse(page.raw, headers=headers)
 
 
-def viewer_router(viser_port: Callable[[], AbstractContextManager[int]],
+def viewer_router(viser_port: Callable[[], AbstractContextManager[Upstream]],
                   access: ViewerAccess | None = None) -> APIRouter:
-    """Routes for the viewer page and its websocket; ``with viser_port() as port`` gives the
-    viser port a websocket is relayed to while it is open (one of several workers' with
+    """Routes for the viewer page and its websocket; ``with viser_port() as upstream`` gives
+    the viser server a websocket is relayed to while it is open (one of several workers' with
     ``--workers``); ``access`` decides who may open them (None: anyone)."""
     router = APIRouter(include_in_schema=False)
 
@@ -98,21 +107,23 @@ def viewer_router(viser_port: Callable[[], AbstractContextManager[int]],
         if reason is not None:
             await websocket.close(code=1008, reason=reason)
             return
-        with viser_port() as port:
-            await forward_websocket(websocket, f"ws://127.0.0.1:{port}")
+        with viser_port() as upstream:
+            await forward_websocket(websocket, upstream)
 
     router.add_api_websocket_route("/viewer", proxy)
     router.add_api_websocket_route("/viewer/", proxy)
     return router
 
 
-async def forward_websocket(websocket: WebSocket, upstream_url: str) -> None:
-    """Accept ``websocket`` and relay it to ``upstream_url`` until either side closes."""
+async def forward_websocket(websocket: WebSocket, to: Upstream) -> None:
+    """Accept ``websocket`` and relay it to the viser server ``to`` until either side
+    closes."""
     offered = list(websocket.scope.get("subprotocols", []))
     viser_protocols = [p for p in offered if p.startswith("viser-v")]
     try:
         upstream = await websockets.connect(
-            upstream_url,
+            f"ws://127.0.0.1:{to.port}",
+            additional_headers=relay_headers(to.key),
             subprotocols=[Subprotocol(p) for p in viser_protocols] or None,
             max_size=_MAX_MESSAGE_BYTES,
             compression=None,

@@ -19,11 +19,11 @@ request            arguments                                answer
 The front starts it as ``python -m app.web.worker FD INDEX COUNT`` (FD: its end of a socket
 pair, wrapped as a :class:`multiprocessing.connection.Connection`) and sends the settings
 first. A request is ``(id, name, args)``; the answer ``(id, "ok" | "cancelled" | "missing" |
-"timeout" | "error", value)``. Unasked, the worker sends ``(None, "ready", viser_port)`` once
-started and ``(None, "worlds_saved", names)`` after its editor saved a world (the front then
-tells the other workers). Requests are served in a small thread pool, so a command waiting
-for its session does not hold up a listing. The worker ends when asked, or when the pipe
-closes (the front has gone).
+"timeout" | "error", value)``. Unasked, the worker sends ``(None, "ready", (viser_port,
+relay_key))`` once started and ``(None, "worlds_saved", names)`` after its editor saved a
+world (the front then tells the other workers). Requests are served in a small thread pool,
+so a command waiting for its session does not hold up a listing. The worker ends when asked,
+or when the pipe closes (the front has gone).
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from typing import Any
 from app.storage import Storage, default_data_dir
 from app.web.context import WebContext
 from app.web.settings import WebSettings
+from app.web.viserguard import relay_key
 
 log = logging.getLogger(__name__)
 COMMAND_TIMEOUT = 10.0
@@ -61,7 +62,9 @@ def run_worker(settings: WebSettings, index: int, count: int, conn: Connection) 
         settings, world, storage, tab_prefix=f"tab-{index}-", job_ids=(index + 1, count),
         on_worlds_saved=lambda names: send((None, "worlds_saved", names)))
     assert context.viser_server is not None
-    send((None, "ready", context.viser_server.get_port()))
+    # the key goes only through this pipe: the front's relay needs it (app/web/viserguard.py)
+    send((None, "ready", (context.viser_server.get_port(),
+                          relay_key(context.viser_server))))
     try:
         _serve(context, conn, send)
     finally:

@@ -42,6 +42,7 @@ from app.web.commands import Command
 from app.web.jobs import JobInfo
 from app.web.session import SessionState
 from app.web.settings import WebSettings
+from app.web.viewer import Upstream
 
 log = logging.getLogger(__name__)
 START_TIMEOUT = 120.0
@@ -60,7 +61,7 @@ class Worker:
     index: int
     process: subprocess.Popen[bytes]
     conn: Connection
-    port: int = 0
+    upstream: Upstream = field(default_factory=lambda: Upstream(0))  # its viser server, once ready
     tabs: int = 0  # viewer websockets relayed to it now
     alive: bool = True
     _ids: Iterator[int] = field(default_factory=lambda: itertools.count(1))
@@ -173,13 +174,13 @@ class WorkerPool:
             self.close()
             raise RuntimeError(f"worker {worker.index} did not start in {START_TIMEOUT:.0f} s")
         try:
-            _, kind, port = worker.conn.recv()
+            _, kind, (port, key) = worker.conn.recv()
         except EOFError:
             self.close()
             raise RuntimeError(f"worker {worker.index} ended while starting "
                                "(its error is printed above)") from None
         assert kind == "ready", kind
-        worker.port = port
+        worker.upstream = Upstream(port, key)
 
     def _read(self, worker: Worker) -> None:
         while True:
@@ -203,8 +204,8 @@ class WorkerPool:
                     worker.call_async("refresh_worlds", value)
 
     @contextlib.contextmanager
-    def route(self) -> Iterator[int]:
-        """The viser port of the worker with the fewest open tabs, held for the block."""
+    def route(self) -> Iterator[Upstream]:
+        """The viser server of the worker with the fewest open tabs, held for the block."""
         with self._route_lock:
             living = [w for w in self.workers if w.alive]
             if not living:
@@ -212,7 +213,7 @@ class WorkerPool:
             worker = min(living, key=lambda w: (w.tabs, w.index))
             worker.tabs += 1
         try:
-            yield worker.port
+            yield worker.upstream
         finally:
             with self._route_lock:
                 worker.tabs -= 1
