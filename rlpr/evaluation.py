@@ -62,11 +62,12 @@ class EvalConfig(BaseModel):
     runs: int = Field(32, ge=1, le=100_000, description="Number of runs (test starts cycle).")
     steps: int | None = Field(
         None, ge=1, le=100_000,
-        description="goal: the step limit (default the simulator's, 400); wander: the run "
-        "length (default 1000).")
+        description="goal: the step limit (default the simulator's step_limit: the one the "
+        "policy was trained with); wander: the run length (default 1000).")
     starts: Literal["test", "random"] | None = Field(
         None, description="The world's fixed test starts or seeded random collision-free "
-        "starts (default: test for goal, random for wander).")
+        "starts (default: for goal the test starts, random ones in a world without any; "
+        "random for wander).")
     seed: int = Field(0, ge=0, description="Seed of the start poses and of the runs' Generator.")
     start_clearance: float = Field(
         0.6, gt=0, le=10,
@@ -82,17 +83,18 @@ class EvalConfig(BaseModel):
         description="[choice] Range of the two side rays, m; no wall within it on a side means "
         "'not in a corridor'.")
 
-    @property
-    def max_steps(self) -> int:
+    def max_steps(self, sim: SimConfig) -> int:
+        """The runs' length: ``steps``, else 1000 (wander) or ``sim``'s step limit (goal)."""
         if self.steps is not None:
             return self.steps
-        return 1000 if self.mode == "wander" else SimConfig().step_limit
+        return 1000 if self.mode == "wander" else sim.step_limit
 
-    @property
-    def start_kind(self) -> Literal["test", "random"]:
+    def start_kind(self, world: World) -> Literal["test", "random"]:
         if self.starts is not None:
             return self.starts
-        return "random" if self.mode == "wander" else "test"
+        if self.mode == "wander" or not world.test_starts:
+            return "random"
+        return "test"
 
 
 class EvalParams(NamedTuple):
@@ -350,7 +352,7 @@ class Evaluation:
 def start_poses(world: World, sim: SimConfig, config: EvalConfig) -> np.ndarray:
     """The world's test starts, or ``config.runs`` seeded random collision-free starts."""
     arrays = world_arrays(world)
-    if config.start_kind == "test":
+    if config.start_kind(world) == "test":
         if arrays.test_starts.shape[0] == 0:
             raise ValueError(f"world {world.name!r} has no test starts; use random starts")
         return arrays.test_starts
@@ -359,7 +361,9 @@ def start_poses(world: World, sim: SimConfig, config: EvalConfig) -> np.ndarray:
     for i in range(config.runs):
         if not random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
                             arrays.start_cdf, config.start_clearance, poses[i]):
-            raise ValueError(f"world {world.name!r}: no collision-free start found")
+            raise ValueError(
+                f"world {world.name!r}: its start regions have no room for a random start "
+                f"{config.start_clearance:g} m from every wall (EvalConfig.start_clearance)")
     return poses
 
 
@@ -374,13 +378,14 @@ def evaluate(policy: LoadedPolicy, world: World, sim: SimConfig, config: EvalCon
         raise ValueError(f"the policy has {table.values.shape[1]} actions, "
                          f"the simulator {sim.num_actions} (escape actions?)")
     if config.mode == "goal":  # advance() then ends episodes at the same step limit
-        sim = SimConfig.model_validate({**sim.model_dump(), "step_limit": config.max_steps})
+        sim = SimConfig.model_validate({**sim.model_dump(),
+                                        "step_limit": config.max_steps(sim)})
     params = sim.kernel_params()
     arrays = world_arrays(world)
     rp = ReprParams(policy.variant == "split", sim.robot_radius, near_depth)
-    ep = EvalParams(config.mode == "wander", config.max_steps, config.band_ratio,
+    ep = EvalParams(config.mode == "wander", config.max_steps(sim), config.band_ratio,
                     config.side_range)
-    record = new_record(config.runs, config.max_steps)
+    record = new_record(config.runs, config.max_steps(sim))
     evaluation_episodes(arrays, params, rp, policy.grlpr, ep, np.random.default_rng(config.seed),
                         make_buffers(arrays, params), table, start_poses(world, sim, config),
                         record)

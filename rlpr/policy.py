@@ -9,6 +9,7 @@ tabular policy).
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 import zlib
 from dataclasses import dataclass
@@ -52,6 +53,52 @@ class Policy:
         """Q(o, a) of every visited observation (fine + coarse for GRLPR)."""
         _, codes, q = self.rows()
         return q + self.table.coarse[codes] if self.grlpr else q.copy()
+
+
+MAX_SCANS = 56  # SimConfig.ray_angles: at most 7 x 8 scan angles
+
+
+def check_meta(meta: object, source: str) -> dict[str, Any]:
+    """``meta`` of a policy file, its known fields checked (the loaders' readers call
+    ``.get`` on ``train_config``, ``int`` on ``num_rays``, size a table by it): ValueError
+    naming the file, the field, what was expected and what was found. A hand-edited field
+    gave a traceback, a 60 GB allocation, or was taken as it was ("grlpr": "yes")."""
+    if not isinstance(meta, dict):
+        raise ValueError(f"{source}: meta: expected a JSON object, found {type(meta).__name__}")
+    checks: list[tuple[str, object, str, bool]] = [  # field, value, expected, whether it is
+        ("variant", meta.get("variant", "eq1"), "'eq1' or 'split'",
+         meta.get("variant", "eq1") in ("eq1", "split")),
+        ("grlpr", meta.get("grlpr", False), "true or false",
+         isinstance(meta.get("grlpr", False), bool)),
+        ("num_rays", meta.get("num_rays", 7), f"an integer 1 to {MAX_SCANS}",
+         _integer_in(meta.get("num_rays", 7), 1, MAX_SCANS)),
+        ("num_actions", meta.get("num_actions", 3), "an integer 3 to 5",
+         _integer_in(meta.get("num_actions", 3), 3, 5)),
+        ("near_depth", meta.get("near_depth", 1.0), _DEPTH, _depth(meta.get("near_depth", 1.0))),
+    ]
+    train = meta.get("train_config", {})
+    checks.append(("train_config", train, "a JSON object", isinstance(train, dict)))
+    if isinstance(train, dict):
+        checks += [(f"train_config.{part}", train[part], "a JSON object",
+                    isinstance(train[part], dict)) for part in ("sim", "learn") if part in train]
+        checks.append(("train_config.near_depth", train.get("near_depth", 1.0), _DEPTH,
+                       _depth(train.get("near_depth", 1.0))))
+    for field, value, expected, ok in checks:
+        if not ok:
+            raise ValueError(f"{source}: meta.{field}: expected {expected}, found {value!r:.60}")
+    return meta
+
+
+_DEPTH = "a depth in metres, above 0 and at most 5"
+
+
+def _integer_in(value: object, low: int, high: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
+
+
+def _depth(value: object) -> bool:
+    return (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value) and 0 < value <= 5)
 
 
 def policy_bytes(table: QTable, meta: dict[str, Any]) -> bytes:
@@ -106,11 +153,8 @@ def load_policy(path: Path) -> Policy:
             coarse = _array(data, "coarse", source)
     except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, zlib.error) as error:
         raise ValueError(f"{source}: not a readable policy file ({error})") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{source}: meta: expected a JSON object, found {type(meta).__name__}")
+    meta = check_meta(meta, source)
     variant = meta.get("variant", "eq1")
-    if variant not in ("eq1", "split"):
-        raise ValueError(f"{source}: meta.variant: expected 'eq1' or 'split', found {variant!r}")
     codes_needed = 1 << num_bits(variant)
     if coarse.ndim != 2 or coarse.shape[0] != codes_needed:
         raise ValueError(f"{source}: coarse: expected {codes_needed} rows for variant "

@@ -103,6 +103,9 @@ def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> T
     saved = TrainConfig.model_validate(meta["train_config"])
     if saved.model_copy(update={"episodes": state.config.episodes}) != state.config:
         raise ValueError(f"{checkpoint}: was trained with another configuration than this run")
+    if meta.get("world") != state.world.name:  # the table and the curves are that world's
+        raise ValueError(f"{checkpoint}: was trained in world {meta.get('world')!r}, not "
+                         f"{state.world.name!r} (give that world's --world)")
     state.table = policy.table
     state.rng.bit_generator.state = meta["rng_state"]
     state.test_rng.bit_generator.state = meta["test_rng_state"]

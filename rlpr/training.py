@@ -104,17 +104,28 @@ ROWS_PER_CALL = 2_000_000
 """Table rows one compiled call may add at most (sizes the growth before the call)."""
 
 
-def test_starts(world: World, seed: int, count: int = 24) -> np.ndarray:
-    """The world's fixed test poses, or ``count`` seeded random starts if it has none."""
+def test_starts(world: World, seed: int, count: int = 24,
+                start_clearance: float | None = None) -> np.ndarray:
+    """The world's fixed test poses, or ``count`` seeded random starts if it has none:
+    :data:`TEST_START_CLEARANCE` from every wall, or, where a world has no room for that (a
+    corridor 1 m wide), ``start_clearance`` (the episodes' own, robot_radius +
+    start_clearance), else ValueError. (Each pose left where no start was found used to stay
+    at (0, 0, 0), a wall's corner: every test collided at once, 0 % success, and no word.)"""
     arrays = world_arrays(world)
     if arrays.test_starts.shape[0]:
         return arrays.test_starts
-    rng = np.random.default_rng([seed, 2])
-    poses = np.zeros((count, 3))
-    for i in range(count):
-        random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
-                     arrays.start_cdf, TEST_START_CLEARANCE, poses[i])
-    return poses
+    clearances = [TEST_START_CLEARANCE]
+    if start_clearance is not None and start_clearance < TEST_START_CLEARANCE:
+        clearances.append(start_clearance)
+    for clearance in clearances:
+        rng = np.random.default_rng([seed, 2])
+        poses = np.zeros((count, 3))
+        if all(random_start(rng, arrays.walls, arrays.start_vertices, arrays.start_offsets,
+                            arrays.start_cdf, clearance, poses[i]) for i in range(count)):
+            return poses
+    raise ValueError(
+        f"world {world.name!r} has no test starts and its start regions no room for random "
+        f"ones {clearances[-1]:g} m from every wall: widen them, or give it test_starts")
 
 
 def new_state(config: TrainConfig, world: World, table: QTable | None = None) -> TrainState:
@@ -136,7 +147,8 @@ class _Runner:
         self.lp = c.learn.kernel_params()
         self.buf = make_buffers(self.arrays, self.params)
         self.traces = new_traces(c.learn.max_traces)
-        self.tests = test_starts(state.world, c.seed)
+        self.tests = test_starts(state.world, c.seed,
+                                 start_clearance=c.sim.robot_radius + c.sim.start_clearance)
         self.no_starts = np.zeros((0, 3))
 
     def learn(self, state: TrainState, episodes: int) -> np.ndarray:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rlpr.policy import check_meta
 from sim.atomic import atomic_write
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
@@ -341,6 +342,7 @@ def _parse_meta(text: str, where: str) -> dict[str, Any]:
         ) from None
     if not isinstance(meta, dict):
         raise ValueError(f"{where}: key 'meta': expected a JSON object, got {type(meta).__name__}")
+    check_meta(meta, where)
     if meta.get("kind") != RLPR_ONLY_KIND:
         raise ValueError(
             f"{where}: key 'meta': expected kind {RLPR_ONLY_KIND!r}, got {meta.get('kind')!r}"

@@ -26,6 +26,11 @@ from sim.world import Point, Problem, World
 
 ROBOT_RADIUS: float = SimConfig.model_fields["robot_radius"].default
 """Robot disc radius used by the checks, m (SimConfig's default)."""
+START_CLEARANCE: float = ROBOT_RADIUS + SimConfig.model_fields["start_clearance"].default
+"""How far from every wall a random episode start must be with SimConfig's defaults, m."""
+MIN_ROOM_SHARE = 1e-3
+"""Random starts are drawn in a start region's bounding box until one is ``START_CLEARANCE``
+from every wall, at most 100,000 times: the room must be at least this share of the box."""
 MIN_WALL_LENGTH = 1e-6
 """Shortest allowed wall, m."""
 MAX_GRID_CELLS = 4_000_000
@@ -37,12 +42,15 @@ MAX_PER_KIND = 20
 _TOUCH_TOLERANCE = 1e-6
 
 
-def validate_world(world: World, *, robot_radius: float = ROBOT_RADIUS) -> list[Problem]:
-    """Every geometric problem of ``world`` (empty when it is usable)."""
+def validate_world(world: World, *, robot_radius: float = ROBOT_RADIUS,
+                   start_clearance: float = START_CLEARANCE) -> list[Problem]:
+    """Every geometric problem of ``world`` (empty when it is usable); ``start_clearance``:
+    how far from every wall an episode's random start must be (SimConfig's
+    ``robot_radius + start_clearance``)."""
     problems = [*_bounds_problems(world), *_wall_length_problems(world)]
     goal_problems = _goal_problems(world)
     problems += goal_problems + _wall_pair_problems(world)
-    problems += _start_problems(world, robot_radius)
+    problems += _start_problems(world, robot_radius, max(start_clearance, robot_radius))
     if not problems:  # reachability only means something for sound geometry
         reach = reachability(world, robot_radius=robot_radius)
         problems += _reach_problems(reach, robot_radius)
@@ -170,26 +178,63 @@ def _wall_pair_problems(world: World) -> list[Problem]:
     return _capped(problems)
 
 
-def _start_problems(world: World, robot_radius: float) -> list[Problem]:
+def start_room(world: World, clearance: float) -> list[shapely.Geometry]:
+    """Per start region (a sound polygon): the part of it ``clearance`` from every wall, where
+    a random start can be (empty for a region that is not a sound polygon)."""
     lines = wall_lines(world)
     tree = shapely.STRtree(lines)
-    problems = []
+    rooms = []
     for j, vertices in enumerate(world.start_regions):
-        where = f"start_regions[{j}]"
-        problem = _polygon_problem(where, vertices)
+        if _polygon_problem(f"start_regions[{j}]", vertices) is not None:
+            rooms.append(shapely.Polygon())
+            continue
+        region = shapely.Polygon(vertices)
+        near = lines[tree.query(region.buffer(clearance))]
+        blocked = shapely.union_all(shapely.buffer(near, clearance, quad_segs=8))
+        rooms.append(region.difference(blocked))
+    return rooms
+
+
+def start_room_problems(world: World, clearance: float) -> list[Problem]:
+    """The start regions without room for a random start ``clearance`` from every wall (one
+    that the sampler finds: at least :data:`MIN_ROOM_SHARE` of the region's bounding box)."""
+    rooms = start_room(world, clearance)
+    problems = [_room_problem(j, room, world.start_regions[j], clearance)
+                for j, room in enumerate(rooms)]
+    return [p for p in problems if p is not None]
+
+
+def _room_problem(j: int, room: shapely.Geometry, vertices: list[Point],
+                  clearance: float) -> Problem | None:
+    xs = [p[0] for p in vertices]
+    ys = [p[1] for p in vertices]
+    box = (max(xs) - min(xs)) * (max(ys) - min(ys))
+    if room.area >= max(1e-9, MIN_ROOM_SHARE * box):
+        return None
+    found = "none" if room.area <= 1e-9 else (
+        f"{room.area:.2g} m² of it, {100 * room.area / box:.2g}% of its bounding box (at least "
+        f"{100 * MIN_ROOM_SHARE:g}% needed)")
+    return Problem(f"start_regions[{j}]",
+                   f"room for a random start (a point {clearance:g} m from every wall)", found)
+
+
+def _start_problems(world: World, robot_radius: float, clearance: float) -> list[Problem]:
+    lines = wall_lines(world)
+    tree = shapely.STRtree(lines)
+    goal = shapely.Polygon(world.goal)
+    problems = []
+    rooms = start_room(world, clearance)
+    for j, vertices in enumerate(world.start_regions):
+        problem = _polygon_problem(f"start_regions[{j}]", vertices)
         if problem is None:
-            region = shapely.Polygon(vertices)
-            near = lines[tree.query(region.buffer(robot_radius))]
-            blocked = shapely.union_all(shapely.buffer(near, robot_radius, quad_segs=8))
-            if region.difference(blocked).area <= 1e-9:
-                problem = Problem(
-                    where,
-                    f"room for the robot (a point {robot_radius:g} m from every wall)",
-                    "none",
-                )
+            problem = _room_problem(j, rooms[j], vertices, clearance)
+        if problem is None and goal.is_valid and \
+                shapely.Polygon(vertices).difference(goal).area <= 1e-9:
+            problem = Problem(f"start_regions[{j}]", "a region outside the goal",
+                              "it lies inside the goal (every episode would end at its first "
+                              "step)")
         if problem is not None:
             problems.append(problem)
-    goal = shapely.Polygon(world.goal)
     for i, pose in enumerate(world.test_starts):
         point = shapely.Point(pose.x, pose.y)
         nearest = int(tree.nearest(point))
@@ -357,8 +402,16 @@ def reachability(world: World, *, robot_radius: float = ROBOT_RADIUS) -> Reachab
         seeds[grid.cell_of(point.x, point.y)] = True
     reached = _flood_fill(free, seeds)
     free_counts, reached_counts = [], []
-    for vertices in world.start_regions:
+    rooms: list[shapely.Geometry] | None = None
+    for j, vertices in enumerate(world.start_regions):
         region = grid.inside(shapely.Polygon(vertices)) & free
+        if not region.any():  # thinner than a cell: the cells around a point it has room at
+            rooms = rooms or start_room(world, robot_radius)
+            if not rooms[j].is_empty:
+                point = rooms[j].representative_point()
+                row, col = grid.cell_of(point.x, point.y)
+                near = (slice(max(0, row - 1), row + 2), slice(max(0, col - 1), col + 2))
+                region[near] = free[near]
         free_counts.append(int(region.sum()))
         reached_counts.append(int((region & reached).sum()))
     tests = []

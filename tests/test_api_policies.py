@@ -177,12 +177,17 @@ def test_a_damaged_stored_policy_is_listed_with_its_problem(client: TestClient,
 
 
 def test_odd_meta_values_never_break_the_listing(client: TestClient) -> None:
-    rows = policy_file(rows=2)  # meta is free JSON: anything can be in it
+    rows = policy_file(rows=2)  # meta is free JSON: anything can be in its free fields
     with np.load(io.BytesIO(rows), allow_pickle=False) as data:
         arrays = {key: data[key] for key in data.files}
-    arrays["meta"] = np.array('{"world": [1, 2], "episodes": 1e400, "grlpr": "yes", '
-                              '"variant": "eq1", "num_actions": true}')
+    arrays["meta"] = np.array('{"world": [1, 2], "episodes": 1e400, "variant": "eq1"}')
     answer = client.put("/api/policies/odd", content=npz(**arrays))
     assert answer.status_code == 201, answer.text
     info = answer.json()
-    assert info["world"] is None and info["episodes"] is None and info["grlpr"] is None
+    assert info["world"] is None and info["episodes"] is None
+    # the fields the loaders act on are checked (rlpr.policy.check_meta)
+    for field, value in (("grlpr", '"yes"'), ("num_actions", "true"), ("num_rays", "1e9")):
+        arrays["meta"] = np.array(f'{{"variant": "eq1", "{field}": {value}}}')
+        refused = client.put("/api/policies/odd2", content=npz(**arrays))
+        assert refused.status_code == 422, refused.text
+        assert f"meta.{field}: expected" in refused.json()["detail"]

@@ -26,6 +26,7 @@ from rlpr.evaluation import (
     evaluate,
     evaluation_episodes,
     load_any_policy,
+    load_any_policy_with_meta,
     new_record,
 )
 from rlpr.policy import save_policy
@@ -225,6 +226,33 @@ def test_load_any_policy_errors(tmp_path: Path, trained: Path) -> None:
     np.savez(wrong, **arrays)
     with pytest.raises(ValueError, match="expected 8192 rows for variant 'split'"):
         load_any_policy(wrong)
+
+
+@pytest.mark.parametrize(("change", "field"), [
+    ({"train_config": "oops"}, "train_config"),
+    ({"train_config": {"sim": [1, 2]}}, "train_config.sim"),
+    ({"near_depth": "deep"}, "near_depth"),
+    ({"near_depth": -5}, "near_depth"),
+    ({"num_rays": 10**9}, "num_rays"),
+    ({"num_rays": "seven"}, "num_rays"),
+    ({"grlpr": "yes"}, "grlpr"),
+    ({"num_actions": 9}, "num_actions"),
+])
+@pytest.mark.parametrize("kind", ["learned", "rlpr-only"])
+def test_a_hand_edited_meta_field_is_refused_naming_it(
+        tmp_path: Path, trained: Path, transferred: Path, change: dict, field: str,
+        kind: str) -> None:
+    """They gave tracebacks (AttributeError, TypeError), a 60 GB allocation, or were taken
+    as they were ("grlpr": "yes")."""
+    with np.load(trained if kind == "learned" else transferred) as data:
+        arrays = dict(data)
+    meta = json.loads(str(arrays["meta"]))
+    arrays["meta"] = np.array(json.dumps({**meta, **change}))
+    edited = tmp_path / "edited.npz"
+    np.savez(edited, **arrays)
+    with pytest.raises(ValueError, match=rf"edited.npz: meta\.{field}: expected ") as info:
+        load_any_policy_with_meta(edited)
+    assert "\n" not in str(info.value)
 
 
 # --- trajectories -------------------------------------------------------------------------------

@@ -80,6 +80,54 @@ def test_resume_continues_the_run_as_if_never_stopped(
     assert _curves_without_seconds(whole) == _curves_without_seconds(split)
 
 
+def test_a_new_run_into_a_run_s_folder_is_refused_unless_forced(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A repeated command silently replaced the run there, and left its checkpoints for a
+    later --resume to pick up (its curves then jumped from 200 to 600)."""
+    out = tmp_path / "run"
+    assert _run(_train(out, "--checkpoint-every", "100", episodes=300), capsys)[0] == 0
+    before = (out / "policy.npz").read_bytes()
+    code, _, err = _run(_train(out, "--seed", "1", episodes=100), capsys)
+    assert code == 2 and "holds a training run already" in err and "--force" in err
+    assert (out / "policy.npz").read_bytes() == before
+    assert _run(_train(out, "--seed", "1", "--force", episodes=100), capsys)[0] == 0
+    assert not (out / "checkpoints").exists()  # the old run's, gone with it
+    assert json.loads((out / "config.json").read_text())["train"]["seed"] == 1
+
+
+def test_resume_in_another_world_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The seed was compared, the world was not: an office table went on learning in loop."""
+    out = tmp_path / "run"
+    assert _run(_train(out, "--checkpoint-every", "100", episodes=100), capsys)[0] == 0
+    argv = _train(out, "--resume", episodes=200)
+    argv[argv.index("office")] = "loop"
+    code, _, err = _run(argv, capsys)
+    assert code == 2 and "trained in world 'office', not 'loop'" in err, err
+
+
+def test_a_world_without_test_starts_and_a_narrow_corridor_trains(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No spot 0.5 m from the walls of a 1 m corridor: the test starts stayed at (0, 0, 0), a
+    wall's corner, and every test block reported 100 % collisions."""
+    world = {"schema_version": 1, "name": "corridor", "landmarks": True,
+             "bounds": {"xmin": 0, "ymin": 0, "xmax": 12, "ymax": 1},
+             "walls": [{"start": a, "end": b, "landmark": i} for i, (a, b) in enumerate([
+                 ([0, 0], [12, 0]), ([12, 0], [12, 1]), ([12, 1], [0, 1]), ([0, 1], [0, 0])])],
+             "goal": [[10, 0.1], [11.9, 0.1], [11.9, 0.9], [10, 0.9]],
+             "start_regions": [[[0.5, 0.1], [4, 0.1], [4, 0.9], [0.5, 0.9]]]}
+    path = tmp_path / "corridor.json"
+    path.write_text(json.dumps(world))
+    out = tmp_path / "run"
+    code, stdout, err = _run(["train", "--world", str(path), "--episodes", "300", "--out",
+                              str(out), "--quiet", "--json"], capsys)
+    assert code == 0, err
+    with open(out / "curves.csv", newline="") as f:
+        blocks = list(csv.DictReader(f))
+    assert all(float(b["mean_steps"]) > 1 for b in blocks), blocks
+    assert json.loads(stdout.strip().splitlines()[-1])["final_success_rate"] > 0
+
+
 def _curves_without_seconds(out: Path) -> list[dict[str, str]]:
     with open(out / "curves.csv", newline="") as f:
         return [{k: v for k, v in row.items() if k != "seconds"} for row in csv.DictReader(f)]
@@ -168,6 +216,8 @@ BAD_ARGUMENTS = {
     "init_from_missing": (lambda t: ["--init-from", str(t / "nothing.npz")], "nothing.npz"),
     "init_from_full_policy": (lambda t: ["--init-from", str(_a_full_policy(t))], "full.npz"),
     "out_is_a_file": (lambda t: ["--out", str(_a_file(t))], "--out"),
+    "out_under_a_file": (lambda t: ["--out", str(_a_file(t) / "sub")], "--out"),
+    "resume_and_force": (lambda t: ["--resume", "--force"], "--force"),
 }
 
 

@@ -120,7 +120,18 @@ def _error_cases(trained: Path, tmp: Path) -> list[list[str]]:
         ["transfer", "--policy", str(run_cli_dir / "policy.npz"), "--out", str(tmp / "t2")],
         ["transfer", "--policy", str(trained), "--out", str(a_file)],
         ["transfer", "--policy", str(trained), "--method", "mean", "--out", str(tmp / "t3")],
+        ["transfer", "--policy", str(trained), "--out", str(a_file / "sub")],
+        ["transfer", "--policy", str(_a_run(tmp)), "--out", str(tmp / "run")],
     ]
+
+
+def _a_run(tmp: Path) -> Path:
+    """A training run's folder: transferring into it would replace its learned policy."""
+    run = tmp / "run"
+    run.mkdir()
+    (run / "config.json").write_text("{}")
+    (run / "policy.npz").write_bytes(b"the learned one")
+    return run / "policy.npz"
 
 
 def test_user_errors_exit_2_with_one_line(trained: Path, tmp_path: Path,
@@ -139,3 +150,33 @@ def test_user_errors_exit_2_with_one_line(trained: Path, tmp_path: Path,
         assert err.startswith("rlpr-lab") and "error:" in err, argv
         assert len(err.strip().splitlines()) == 1, (argv, err)
         assert "Traceback" not in err
+    assert (tmp_path / "run" / "policy.npz").read_bytes() == b"the learned one"
+
+
+def test_evaluate_in_a_world_without_test_starts_uses_random_ones(
+        trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """train takes such a world; evaluate's default refused it ('has no test starts')."""
+    world = json.loads((Path(__file__).parents[1] / "worlds" / "office.json").read_text())
+    world.update(name="office-free", test_starts=[])
+    path = tmp_path / "office-free.json"
+    path.write_text(json.dumps(world))
+    code, out, err = run_cli(capsys, "evaluate", "--policy", str(trained), "--world", str(path),
+                             "--runs", "8", "--json")
+    assert code == 0, err
+    assert last_json(out)["starts"] == "random"
+
+
+def test_evaluate_s_step_limit_is_the_policy_s(
+        trained: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The help said 400, and the runs went to SimConfig's 704 whatever the policy had: a
+    first-guess run (400 steps) was judged at 704."""
+    policy = load_policy(trained)
+    meta = dict(policy.meta)
+    meta["train_config"] = {**meta["train_config"],
+                            "sim": {**meta["train_config"]["sim"], "step_limit": 400}}
+    first_guess = tmp_path / "first-guess.npz"
+    save_policy(first_guess, policy.table, meta)
+    for path, limit in ((trained, 704), (first_guess, 400)):
+        code, out, _ = run_cli(capsys, "evaluate", "--policy", str(path), "--runs", "2",
+                               "--json")
+        assert code == 0 and last_json(out)["steps"] == limit

@@ -133,7 +133,34 @@ def test_start_region_without_room() -> None:
         [(4.1, 0.5), (4.3, 0.5), (4.3, 1.5)],
     ]
     found = messages(make_world(walls, starts=starts))
-    assert any(m.startswith("start_regions[1]: expected room for the robot") for m in found), found
+    expected = "start_regions[1]: expected room for a random start"
+    assert any(m.startswith(expected) for m in found), found
+
+
+def test_a_corridor_the_robot_fits_in_but_random_starts_do_not() -> None:
+    """A 0.65 m corridor: the disc (0.25 m) fits, a random start (0.25 + 0.1 m from every
+    wall) does not; it validated, and the run's starts never happened."""
+    walls = [((0.0, 0.0), (10.0, 0.0)), ((10.0, 0.0), (10.0, 0.65)),
+             ((10.0, 0.65), (0.0, 0.65)), ((0.0, 0.65), (0.0, 0.0))]
+    world = make_world(walls, goal=[(8.0, 0.05), (9.9, 0.05), (9.9, 0.6), (8.0, 0.6)],
+                       starts=[[(0.1, 0.05), (3.0, 0.05), (3.0, 0.6), (0.1, 0.6)]],
+                       bounds=(0.0, 0.0, 10.0, 0.65))
+    assert messages(world) == ["start_regions[0]: expected room for a random start (a point "
+                               "0.35 m from every wall), found none"]
+    assert validate_world(world, start_clearance=0.3) == []
+
+
+def test_a_start_region_thinner_than_a_grid_cell_is_not_called_unreachable() -> None:
+    """No cell centre fell inside a 3 cm strip of open floor: 'the goal unreachable from it'."""
+    starts = [[(1.0, 1.5), (3.0, 1.5), (3.0, 1.53), (1.0, 1.53)]]
+    assert messages(make_world(ROOM, starts=starts)) == []
+
+
+def test_a_start_region_inside_the_goal() -> None:
+    starts = [[(8.5, 1.5), (9.0, 1.5), (9.0, 2.5), (8.5, 2.5)]]
+    found = messages(make_world(ROOM, starts=starts))
+    assert found == ["start_regions[0]: expected a region outside the goal, found it lies "
+                     "inside the goal (every episode would end at its first step)"]
 
 
 def test_invalid_start_region() -> None:

@@ -33,14 +33,18 @@ def register(subparsers: Any) -> None:
                    help="goal-directed episodes or goal-free wandering (default goal)")
     p.add_argument("--runs", type=int, default=32, metavar="N", help="number of runs (default 32)")
     p.add_argument("--steps", type=int, metavar="N",
-                   help="goal: step limit (default 400); wander: run length (default 1000)")
+                   help="goal: step limit (default: the one the policy was trained with); "
+                   "wander: run length (default 1000)")
     p.add_argument("--starts", choices=["test", "random"],
-                   help="the world's test starts or seeded random starts "
-                   "(default: test for goal, random for wander)")
+                   help="the world's test starts or seeded random starts (default: for goal "
+                   "the test starts, random ones in a world without any; random for wander)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and runs (default 0)")
     p.add_argument("--trajectories", type=Path, metavar="PNG",
                    help="plot the runs over the world (.png or .svg) and save them as JSON "
                    "next to it (same name, .json)")
+    p.add_argument("--data-dir", type=Path, metavar="DIR",
+                   help="data folder whose worlds/ holds the user worlds --world may name "
+                   "(default: the per-user data folder)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.set_defaults(run=run)
 
@@ -106,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
 
     _check_output(args.trajectories)
     config = _eval_config(args)
-    world = load_world_arg(args.world)
+    world = load_world_arg(args.world, args.data_dir)
     try:
         policy, meta = load_any_policy_with_meta(args.policy)
     except (ValueError, OSError) as error:
@@ -119,8 +123,8 @@ def run(args: argparse.Namespace) -> int:
     result: dict[str, Any] = {
         "policy": str(args.policy), "kind": policy.kind, "variant": policy.variant,
         "world": world.name, "reading": _reading_of(sim, meta), "rho": sim.rho,
-        "prolongation": sim.prolongation, "sigma": sim.sigma, "steps": config.max_steps,
-        "starts": config.start_kind, "seed": config.seed, **evaluation.summary(),
+        "prolongation": sim.prolongation, "sigma": sim.sigma, "steps": config.max_steps(sim),
+        "starts": config.start_kind(world), "seed": config.seed, **evaluation.summary(),
     }
     if args.trajectories is not None:
         result["trajectories_json"] = _write_trajectories(args.trajectories, evaluation, world,

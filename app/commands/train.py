@@ -39,6 +39,9 @@ def register(subparsers: Any) -> None:
                    help="save DIR/checkpoints/policy-<episodes>.npz every N episodes")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in DIR from its latest checkpoint")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run DIR holds already (without it, a new run into a "
+                   "run's folder is refused)")
     p.add_argument("--init-from", type=Path, metavar="FILE",
                    help="a transferred policy (rlpr-lab transfer) that initialises unseen "
                    "observations")
@@ -132,6 +135,8 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
     from rlpr.training import new_state
 
     state = new_state(config, world)
+    if not args.resume:
+        _refuse_to_replace(out, force=args.force)
     if args.resume:
         checkpoint = runs.latest_checkpoint(out)
         if checkpoint is None:
@@ -146,9 +151,46 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
         init_from = Path(recorded) if recorded else None
     if init_from is not None:
         _apply_init(state, init_from, resumed=args.resume)
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     runs.write_config(out, state, init_from=str(init_from) if init_from else None)
     return state
+
+
+RUN_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "checkpoints")
+"""What a training run's folder holds (any one of them: a run is there)."""
+
+
+def make_out_dir(out: Path) -> None:
+    """``--out`` as a folder, made if missing; a clear error where it cannot be."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot make the folder {out}: {error.strerror}") from None
+
+
+def _refuse_to_replace(out: Path, *, force: bool) -> None:
+    """A new run into a run's folder: refused (a 40,000-episode run is not overwritten by a
+    repeated command), or, with ``--force``, the old run's files removed first (its
+    checkpoints would otherwise be what a later --resume continues)."""
+    import shutil
+
+    found = [name for name in RUN_FILES if (out / name).exists()]
+    if not found:
+        return
+    if not force:
+        raise UserError(f"--out: {out} holds a training run already ({', '.join(found)}): "
+                        "continue it with --resume, replace it with --force, or choose "
+                        "another folder")
+    try:
+        for name in found:
+            path = out / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+        (out / "curves.png").unlink(missing_ok=True)
+    except OSError as error:
+        raise UserError(f"--force: cannot remove the old run in {out}: {error.strerror}") \
+            from None
 
 
 def _write_results(state: Any, out: Path) -> dict[str, Any]:
@@ -181,6 +223,8 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {out} exists and is not a folder")
+    if args.resume and args.force:
+        raise UserError("--resume continues the run in --out, --force replaces it: give one")
     state = _prepared_state(args, world, config, out)
     progress = _progress(args, config.episodes, state.episodes_done)
 
@@ -197,7 +241,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    result = _write_results(state, out)
+    try:
+        result = _write_results(state, out)
+    except OSError as error:
+        raise UserError(f"--out: cannot write the results in {out}: {error.strerror}") from None
     if args.json:
         print(json.dumps(result))
     else:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from app.commands.readings import add_reading_argument, reading_arg
+from app.commands.train import make_out_dir
 from app.errors import UserError
 
 METHODS = {"vote": "Eq. (5)", "weighted": "Eq. (2)"}
@@ -57,13 +58,16 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {out} exists and is not a folder")
+    if (out / "config.json").is_file():  # its policy.npz is the learned one: never replaced
+        raise UserError(f"--out: {out} is a training run's folder (it has config.json); its "
+                        "policy.npz would be replaced: transfer into another folder")
     source = _load_source(args.policy)
     _, codes, _ = source.rows()
     transfer = vote_transfer if args.method == "vote" else weighted_transfer
     transferred = transfer(codes, source.effective_q(), source.table.coarse.shape[0])
     conf = policy_confidence(transferred.q)
     meta = _meta(args, source, conf)
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     target = out / "policy.npz"
     try:
         save_transferred(target, transferred, meta)
