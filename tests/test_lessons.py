@@ -165,6 +165,34 @@ def test_lesson_check_names_each_problem(tmp_path: Path,
     assert out[1:] == [f"{bad}: steps[0].scene.pose[2]: Field required"]
 
 
+def test_lesson_check_loads_the_worlds_and_places_the_poses(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """It said 'ok' for a lesson naming a broken user world, and for a pose on a wall or
+    500 m off the world: the class found out in the panel."""
+    from app.cli import main
+
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "broken.json").write_text('{"schema_version": 1, "name": "broken"}')
+    step = 'title = "a"\npaper = "Eq. 1"\ntext = "t"\nask = "q"\n'
+    files = {}
+    for name, scene in (("bad-world", 'world = "broken"'),
+                        ("far", 'world = "office"\npose = [500, -300, 0]'),
+                        ("on-wall", 'world = "office"\npose = [7, 0.1, 0]'),
+                        ("later", 'world = "office"\n[[steps]]\n' + step
+                         + '[steps.scene]\npose = [7, 0.1, 90]')):
+        files[name] = tmp_path / f"{name}.toml"
+        files[name].write_text(f'title = "x"\nsummary = "y"\n[[steps]]\n{step}'
+                               f'[steps.scene]\n{scene}\n')
+    assert main(["lesson", "check", *map(str, files.values()), "--data-dir",
+                 str(tmp_path)]) == 2
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith(f"{files['bad-world']}: steps[0].scene.world: 'broken' does not "
+                             "load: ")
+    for line, name, k in zip(out[1:], ("far", "on-wall", "later"), (0, 0, 1), strict=True):
+        assert line.startswith(f"{files[name]}: steps[{k}].scene.pose: expected a place in "
+                               "'office' where the robot (0.25 m) fits"), line
+
+
 def test_lesson_list_shows_the_panel_s_lessons(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     from app.cli import main

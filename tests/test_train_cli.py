@@ -95,6 +95,14 @@ def test_a_new_run_into_a_run_s_folder_is_refused_unless_forced(
     assert json.loads((out / "config.json").read_text())["train"]["seed"] == 1
 
 
+def test_checkpoints_come_at_the_blocks_that_reach_each_multiple(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert _run(_train(out, "--checkpoint-every", "250", episodes=600), capsys)[0] == 0
+    saved = sorted(p.name for p in (out / "checkpoints").iterdir())
+    assert saved == ["policy-0000300.npz", "policy-0000500.npz"]
+
+
 def test_resume_in_another_world_is_refused(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The seed was compared, the world was not: an office table went on learning in loop."""
@@ -218,6 +226,7 @@ BAD_ARGUMENTS = {
     "out_is_a_file": (lambda t: ["--out", str(_a_file(t))], "--out"),
     "out_under_a_file": (lambda t: ["--out", str(_a_file(t) / "sub")], "--out"),
     "resume_and_force": (lambda t: ["--resume", "--force"], "--force"),
+    "checkpoint_every_negative": (lambda t: ["--checkpoint-every", "-5"], "--checkpoint-every"),
 }
 
 

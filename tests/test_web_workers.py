@@ -19,6 +19,7 @@ from app.cli import main
 from app.storage import AlreadyExists, Storage
 from app.web import WebSettings
 from app.web.bench_clients import Viewer
+from app.web.hub import SessionHub
 from app.web.jobs import JobPool
 from app.web.live import LiveApp, serve_in_thread
 from rlpr.readings import get_reading, reading_names
@@ -189,3 +190,31 @@ def test_the_workers_sessions_follow_serve_reading_and_switch_over_rest(
                 assert bad.status_code == 422 and "unknown reading 'nope'" in bad.text
 
         asyncio.run(_with_tabs(live, 2, check))
+
+
+def test_worlds_saved_or_deleted_through_rest_reach_the_open_panels(tmp_path: Path) -> None:
+    """Only the editor's saves updated the world dropdowns of open tabs: a world deleted
+    through REST stayed listed ("World not loaded" when picked), a new one did not show."""
+    settings = WebSettings(port=0, workers=1, data_dir=tmp_path / "data", max_jobs=1)
+    with serve_in_thread(settings) as live:
+        hub = live.context.hub
+        assert isinstance(hub, SessionHub)
+        world = httpx.get(live.url + "api/worlds/office").json()
+        world["name"] = "rest-world"
+
+        def check() -> None:
+            assert "rest-world" not in hub.world_options()
+            put = httpx.put(live.url + "api/worlds/rest-world", json=world, timeout=20)
+            assert put.status_code == 201, put.text
+            _wait(lambda: "rest-world" in hub.world_options(), "the saved world offered")
+            assert httpx.delete(live.url + "api/worlds/rest-world", timeout=20).status_code == 204
+            _wait(lambda: "rest-world" not in hub.world_options(), "the deleted world gone")
+
+        asyncio.run(_with_tabs(live, 1, check))
+
+
+def _wait(condition: Any, what: str, seconds: float = 20.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, what
+        time.sleep(0.1)

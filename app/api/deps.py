@@ -46,6 +46,12 @@ class ApiState:
     storage: Storage
     host: str
     token: str | None
+    on_worlds_changed: Callable[[], object] | None = None
+    """Called after a world was saved or deleted (the open panels' world lists follow)."""
+
+    def worlds_changed(self) -> None:
+        if self.on_worlds_changed is not None:
+            self.on_worlds_changed()
 
     @property
     def writes_open(self) -> bool:

@@ -13,7 +13,7 @@ from fastapi import APIRouter, Depends, Request, Response, status
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, Field
 
-from app.api.deps import StorageDep, WriteAccess, name_check
+from app.api.deps import State, StorageDep, WriteAccess, name_check
 from app.api.errors import ERROR_RESPONSES
 from app.api.guard import media_type
 from app.api.limits import read_body
@@ -80,29 +80,32 @@ def get_world(storage: StorageDep, name: CheckedName) -> World:
 
 @router.post("", status_code=status.HTTP_201_CREATED, dependencies=[WriteAccess, JsonBody],
              openapi_extra=_WORLD_BODY)
-def create_world(storage: StorageDep, world: WorldBody, response: Response) -> WorldSaved:
+def create_world(state: State, world: WorldBody, response: Response) -> WorldSaved:
     """Save a new user world under its ``name``; 409 when the name is taken or built-in."""
-    entry, _ = storage.save_world(world, create=True)
+    entry, _ = state.storage.save_world(world, create=True)
+    state.worlds_changed()
     response.headers["Location"] = f"/api/worlds/{entry.name}"
     return WorldSaved(**_summary(entry).model_dump(), created=True)
 
 
 @router.put("/{name}", dependencies=[WriteAccess, JsonBody], openapi_extra=_WORLD_BODY,
             responses={201: {"model": WorldSaved, "description": "created"}})
-def put_world(storage: StorageDep, name: CheckedName, world: WorldBody,
+def put_world(state: State, name: CheckedName, world: WorldBody,
               response: Response) -> WorldSaved:
     """Create or replace the user world ``name`` (the body's ``name`` must match)."""
     if world.name != name:
         raise InvalidContent(
             f"world: name: expected {name!r} (the name in the URL), found {world.name!r}",
             [Problem("name", f"{name!r} (the name in the URL)", repr(world.name))])
-    entry, created = storage.save_world(world, create=False)
+    entry, created = state.storage.save_world(world, create=False)
+    state.worlds_changed()
     if created:
         response.status_code = status.HTTP_201_CREATED
     return WorldSaved(**_summary(entry).model_dump(), created=created)
 
 
 @router.delete("/{name}", status_code=status.HTTP_204_NO_CONTENT, dependencies=[WriteAccess])
-def delete_world(storage: StorageDep, name: CheckedName) -> None:
+def delete_world(state: State, name: CheckedName) -> None:
     """Delete a user world; 403 for a built-in one."""
-    storage.delete_world(name)
+    state.storage.delete_world(name)
+    state.worlds_changed()

@@ -58,8 +58,47 @@ def run_check(args: argparse.Namespace) -> int:
             for line in error.problems:
                 print(line)
             continue
-        print(f"{path}: ok, '{lesson.title}', {len(lesson.steps)} steps")
+        problems = _scene_problems(lesson, str(path), args.data_dir)
+        for line in problems:
+            print(line)
+        bad = bad or bool(problems)
+        if not problems:
+            print(f"{path}: ok, '{lesson.title}', {len(lesson.steps)} steps")
     return 2 if bad else 0
+
+
+def _scene_problems(lesson: Any, source: str, data_dir: Path | None) -> list[str]:
+    """What the names alone do not show: a named world that does not load, and a pose off
+    the world or on a wall (the step's world, or the last one an earlier step named; a step
+    before any world is named runs in whatever world the tab has, and is not checked)."""
+    from app.commands.world import load_named_world
+    from sim.arrays import world_arrays
+    from sim.config import SimConfig
+    from sim.loading import WorldError
+    from sim.placement import placeable
+
+    radius = SimConfig().robot_radius
+    problems: list[str] = []
+    loaded: dict[str, Any] = {}
+    world = None
+    for k, step in enumerate(lesson.steps):
+        scene, where = step.scene, f"{source}: steps[{k}].scene"
+        if scene.world is not None:
+            if scene.world not in loaded:
+                try:
+                    loaded[scene.world] = load_named_world(scene.world, data_dir)
+                except WorldError as error:
+                    loaded[scene.world] = None
+                    problems.append(f"{where}.world: {scene.world!r} does not load: "
+                                    f"{str(error).splitlines()[0]}")
+            world = loaded[scene.world]
+        if scene.pose is not None and world is not None:
+            x, y, _ = scene.pose
+            if not placeable(world_arrays(world), radius, x, y):
+                problems.append(f"{where}.pose: expected a place in {world.name!r} where the "
+                                f"robot ({radius:g} m) fits, inside its bounds and clear of "
+                                f"its walls, found ({x:g}, {y:g})")
+    return problems
 
 
 def run_list(args: argparse.Namespace) -> int:

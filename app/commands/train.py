@@ -36,7 +36,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--lam", type=float, help="trace decay lambda (default 0.9)")
     p.add_argument("--accumulating", action="store_true", help="accumulating traces")
     p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
-                   help="save DIR/checkpoints/policy-<episodes>.npz every N episodes")
+                   help="save DIR/checkpoints/policy-<episodes>.npz every N episodes (at the "
+                   "test block, every 100 episodes, that reaches each multiple of N)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in DIR from its latest checkpoint")
     p.add_argument("--force", action="store_true",
@@ -225,16 +226,22 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--out: {out} exists and is not a folder")
     if args.resume and args.force:
         raise UserError("--resume continues the run in --out, --force replaces it: give one")
+    every = args.checkpoint_every
+    if every < 0:
+        raise UserError(f"--checkpoint-every: expected 0 (none) or a number of episodes, got "
+                        f"{every}")
     state = _prepared_state(args, world, config, out)
     progress = _progress(args, config.episodes, state.episodes_done)
+    done = [state.episodes_done]  # episodes at the last block seen
 
     def on_block(state: Any, block: Any) -> None:
         if progress is not None:
             progress.update(block.episode - progress.n)
             progress.set_postfix(success=f"{block.success_rate:.2f}",
                                  collisions=f"{block.collision_rate:.2f}", refresh=False)
-        if args.checkpoint_every and block.episode % args.checkpoint_every == 0:
+        if every and block.episode // every > done[0] // every:  # a multiple of N reached
             runs.save_checkpoint(out, state)
+        done[0] = block.episode
 
     try:
         run_training(state, on_block=on_block)

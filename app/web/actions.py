@@ -17,7 +17,7 @@ import viser
 from app.errors import first_line
 from app.web.commands import Command, SetView
 from app.web.controller import TRANSFER_METHODS, SessionController
-from app.web.controls import by_person, set_value
+from app.web.controls import by_person, set_value, world_options
 from app.web.setup import Views
 from app.web.view import InfoPanel, ViewOptions
 
@@ -149,10 +149,8 @@ class ActionPanel:
         return folder
 
     def offer_worlds(self, names: list[str]) -> None:
-        """Add newly saved worlds to the transfer targets (keeps the selection)."""
-        missing = [n for n in names if n not in self.target.options]
-        if missing:
-            self.target.options = tuple(sorted((*self.target.options, *missing)))
+        """The worlds there are now as transfer targets (keeps the selection)."""
+        self.target.options = world_options(names, self.target.value, self.target.options)
 
     def _on_transfer(self) -> None:
         method = TRANSFER_METHODS[self.method.value]

@@ -70,6 +70,14 @@ def speed_label(steps_per_second: float | None) -> str:
     return "as fast as possible" if steps_per_second is None else f"{steps_per_second:g} steps/s"
 
 
+def world_options(names: list[str], selected: str,
+                  current: tuple[str, ...]) -> tuple[str, ...]:
+    """A world dropdown's options: ``names`` (the worlds there are now), and the selected one
+    even if it was deleted meanwhile (its session has it loaded); ``current`` when the same."""
+    options = tuple(sorted({*names, selected}))
+    return current if options == tuple(current) else options
+
+
 def set_value(handle: Any, value: Any) -> None:
     """Set a widget's value from the server if it differs (its on_update then fires with
     client_id None, which :func:`by_person` ignores). ``setattr``: viser's stubs type
@@ -266,10 +274,8 @@ class ControlPanel:
         self._follow("grlpr", state.learn.grlpr, self._show_grlpr)
 
     def offer_worlds(self, names: list[str]) -> None:
-        """Add newly saved worlds to the dropdown (keeps the selection)."""
-        missing = [n for n in names if n not in self.world.options]
-        if missing:
-            self.world.options = tuple(sorted((*self.world.options, *missing)))
+        """The worlds there are now, saved or deleted since (keeps the selection)."""
+        self.world.options = world_options(names, self.world.value, self.world.options)
 
     def _show_reading(self, state: SessionState) -> None:
         """Another reading (the dropdown, a loaded policy's): the widgets follow, and the

@@ -182,8 +182,13 @@ def create_app(settings: WebSettings) -> FastAPI:
         lifespan=lifespan,
         separate_input_output_schemas=False,  # one "World" schema for bodies and answers
     )
+    def worlds_changed() -> None:  # a REST write: every open panel's world lists follow
+        context = getattr(app.state, "context", None)
+        if context is not None:
+            context.hub.refresh_worlds(all_world_names(storage))
+
     app.state.api = state = ApiState(storage=storage, host=settings.host,
-                                     token=settings.api_token)
+                                     token=settings.api_token, on_worlds_changed=worlds_changed)
     access = ViewerAccess(state)
     app.add_middleware(GZipMiddleware, minimum_size=2048)
     app.add_middleware(BodyLimit, max_bytes=MAX_POLICY_UPLOAD + 1024 * 1024)

@@ -261,6 +261,12 @@ class WorkerHub:
         state = worker.call("state", session_id)
         return None if state is None else RemoteSession(worker, state)
 
+    def refresh_worlds(self, names: list[str]) -> None:
+        """Every worker's panels offer ``names`` (a world was saved or deleted)."""
+        for worker in self._pool.workers:
+            if worker.alive:
+                worker.call_async("refresh_worlds", names)
+
     def close(self) -> None:
         self._pool.close()
 
