@@ -338,7 +338,13 @@ def test_a_policy_whose_meta_says_another_width_is_refused_before_loading(
         raise AssertionError("should not be loaded")
 
     monkeypatch.setattr(controller_module, "load_any_policy", never)
-    with pytest.raises(ValueError, match="1000000000 landmark scans"):
+    with pytest.raises(ValueError, match=r"meta\.num_rays: expected an integer 1 to 56, found "
+                                         r"1000000000"):
+        control.load("ok")
+    meta["num_rays"] = 5  # a width that could be, but is not the session's
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(path, **arrays)
+    with pytest.raises(ValueError, match="5 landmark scans, the session 7"):
         control.load("ok")
 
 

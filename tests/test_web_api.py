@@ -34,6 +34,8 @@ def shared_client() -> Iterator[TestClient]:
 def test_health_and_worlds(client: TestClient) -> None:
     health = client.get("/api/health").json()
     assert health["status"] == "ok"
+    head = client.head("/api/health")  # uptime probes ask with HEAD: it was a 405
+    assert head.status_code == 200 and head.content == b""
     assert health["world"] == "office"
     assert health["viser_version"] == "1.1.1"
     assert health["sessions"] == 0

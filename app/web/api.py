@@ -4,13 +4,14 @@ runs are in :mod:`app.api`)."""
 from __future__ import annotations
 
 from concurrent.futures import CancelledError
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import viser
 from fastapi import APIRouter, Header, HTTPException
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from app.api.deps import WriteAccess, same_token
+from app.api.errors import ErrorBody
 from app.api.guard import media_type
 from app.web.context import Context, SessionLike
 from app.web.demos import DEMOS
@@ -92,6 +93,7 @@ class CommandRequest(BaseModel):
                 return SetReading(self.reading)
 
 
+@router.head("/health", include_in_schema=False)  # uptime probes ask with HEAD
 @router.get("/health")
 def health(context: Context) -> Health:
     return Health(
@@ -119,12 +121,18 @@ def _session(context: Context, session_id: str) -> SessionLike:
     return session
 
 
-@router.get("/sessions/{session_id}")
+_INVALID: dict[int | str, dict[str, Any]] = {422: {
+    "model": ErrorBody,
+    "description": "a request that does not fit the schema: 'detail' names the field and what "
+                   "it expected"}}
+
+
+@router.get("/sessions/{session_id}", responses=_INVALID)
 def session_state(context: Context, session_id: str) -> SessionState:
     return _session(context, session_id).state
 
 
-@router.post("/sessions/{session_id}/commands",
+@router.post("/sessions/{session_id}/commands", responses=_INVALID,
              dependencies=[WriteAccess, media_type("application/json", "a command")])
 def session_command(
     context: Context,

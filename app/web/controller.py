@@ -210,9 +210,12 @@ class SessionController:
         storage = self.storage
         try:
             path = storage.find_policy(name)
-            meta = storage.policy_entry(name).meta
+            entry = storage.policy_entry(name)
         except StorageError as error:
             raise ValueError(str(error)) from None
+        if entry.problem is not None:  # the listing found it broken (a hand-edited meta, say)
+            raise ValueError(entry.problem)
+        meta = entry.meta
         sim = self.session.state.sim
         # before loading: an rlpr-only table is built as wide as meta says
         if meta.get("num_rays", sim.num_rays) != sim.num_rays:
