@@ -377,15 +377,14 @@ def evaluate(policy: LoadedPolicy, world: World, sim: SimConfig, config: EvalCon
     if table.values.shape[1] != sim.num_actions:
         raise ValueError(f"the policy has {table.values.shape[1]} actions, "
                          f"the simulator {sim.num_actions} (escape actions?)")
+    steps = config.max_steps(sim)
     if config.mode == "goal":  # advance() then ends episodes at the same step limit
-        sim = SimConfig.model_validate({**sim.model_dump(),
-                                        "step_limit": config.max_steps(sim)})
+        sim = SimConfig.model_validate({**sim.model_dump(), "step_limit": steps})
     params = sim.kernel_params()
     arrays = world_arrays(world)
     rp = ReprParams(policy.variant == "split", sim.robot_radius, near_depth)
-    ep = EvalParams(config.mode == "wander", config.max_steps(sim), config.band_ratio,
-                    config.side_range)
-    record = new_record(config.runs, config.max_steps(sim))
+    ep = EvalParams(config.mode == "wander", steps, config.band_ratio, config.side_range)
+    record = new_record(config.runs, steps)
     evaluation_episodes(arrays, params, rp, policy.grlpr, ep, np.random.default_rng(config.seed),
                         make_buffers(arrays, params), table, start_poses(world, sim, config),
                         record)

@@ -21,6 +21,7 @@ import numpy as np
 from rlpr.qtable import QTable, table_from_rows
 from rlpr.regions import num_bits
 from sim.atomic import atomic_write_bytes
+from sim.config import SimConfig
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
 MAX_POLICY_BYTES = 256 * 1024 * 1024
@@ -55,7 +56,9 @@ class Policy:
         return q + self.table.coarse[codes] if self.grlpr else q.copy()
 
 
-MAX_SCANS = 56  # SimConfig.ray_angles: at most 7 x 8 scan angles
+MAX_SCANS: int = next(m.max_length for m in SimConfig.model_fields["ray_angles"].metadata
+                      if hasattr(m, "max_length"))
+"""The most landmark scans a simulator has (SimConfig.ray_angles' length)."""
 
 
 def check_meta(meta: object, source: str) -> dict[str, Any]:

@@ -195,17 +195,10 @@ def start_room(world: World, clearance: float) -> list[shapely.Geometry]:
     return rooms
 
 
-def start_room_problems(world: World, clearance: float) -> list[Problem]:
-    """The start regions without room for a random start ``clearance`` from every wall (one
-    that the sampler finds: at least :data:`MIN_ROOM_SHARE` of the region's bounding box)."""
-    rooms = start_room(world, clearance)
-    problems = [_room_problem(j, room, world.start_regions[j], clearance)
-                for j, room in enumerate(rooms)]
-    return [p for p in problems if p is not None]
-
-
 def _room_problem(j: int, room: shapely.Geometry, vertices: list[Point],
                   clearance: float) -> Problem | None:
+    """No room for a random start ``clearance`` from every wall that the sampler finds: less
+    than :data:`MIN_ROOM_SHARE` of the region's bounding box."""
     xs = [p[0] for p in vertices]
     ys = [p[1] for p in vertices]
     box = (max(xs) - min(xs)) * (max(ys) - min(ys))

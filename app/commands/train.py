@@ -138,7 +138,7 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
     state = new_state(config, world)
     if not args.resume:
         _refuse_to_replace(out, force=args.force)
-    if args.resume:
+    else:
         checkpoint = runs.latest_checkpoint(out)
         if checkpoint is None:
             raise UserError(f"--resume: no checkpoint in {out / 'checkpoints'}")
