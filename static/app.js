@@ -7,7 +7,9 @@ async function showHealth() {
     const response = await fetch("/api/health");
     if (!response.ok) throw new Error(`HTTP ${response.status}`);
     const health = await response.json();
-    const processes = health.workers > 1 ? ` · ${health.workers} processes` : "";
+    const running = health.workers_running < health.workers
+      ? `${health.workers_running} of ${health.workers}` : `${health.workers}`;
+    const processes = health.workers > 1 ? ` · ${running} processes` : "";
     const mode = health.shared ? "shared session" : `one session per tab${processes}`;
     const placeholder = health.world_source === "placeholder" ? " (placeholder)" : "";
     status.textContent = `world ${health.world}${placeholder} · ${mode}`;

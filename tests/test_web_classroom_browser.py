@@ -40,6 +40,27 @@ def test_a_tab_is_served_by_a_worker_process(
     wait_for(lambda: not sessions(cluster), what="the worker freeing the session")
 
 
+def test_a_tab_whose_worker_dies_reconnects_and_steps_again(
+        cluster: LiveApp, browser: BrowserContext,
+        screenshot: Callable[[Page, str], Path]) -> None:
+    """The front starts a killed worker again; viser's page reconnects by itself and the tab
+    gets a new session, on the worker with the fewest tabs, that answers the panel."""
+    page, viewer = open_viewer(browser, cluster)
+    (state,) = wait_for(lambda: sessions(cluster), what="the tab's session")
+    assert state["id"].startswith("tab-0-")
+    pool = cluster.context.hub._pool  # type: ignore[attr-defined]
+    pool.workers[0].process.kill()
+    (state,) = wait_for(lambda: [s for s in sessions(cluster) if s["id"] != state["id"]] or None,
+                        timeout=60, what="the tab's new session after the worker died")
+    assert state["id"].startswith(("tab-1-", "tab-0-r1-")), state["id"]
+    viewer.get_by_role("button", name="Step").click()
+    wait_for(lambda: sessions(cluster)[0]["total_steps"] >= 1, what="a step in the new session")
+    expect(viewer.get_by_text("step 1 ·", exact=False)).to_be_visible(timeout=20_000)
+    screenshot(page, "reconnected")
+    wait_for(lambda: pool.running == 2, timeout=60, what="worker 0 serving again")
+    page.close()
+
+
 def test_the_panel_says_when_the_frame_rate_is_reduced(
         live_app: LiveApp, browser: BrowserContext,
         screenshot: Callable[[Page, str], Path]) -> None:

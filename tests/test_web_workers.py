@@ -218,3 +218,72 @@ def _wait(condition: Any, what: str, seconds: float = 20.0) -> None:
     while not condition():
         assert time.monotonic() < deadline, what
         time.sleep(0.1)
+
+
+def _health(live: LiveApp) -> dict[str, Any]:
+    answer: dict[str, Any] = httpx.get(live.url + "api/health", timeout=20).json()
+    return answer
+
+
+def _kill_worker(live: LiveApp, index: int) -> None:
+    pool = live.context.hub._pool  # type: ignore[attr-defined]
+    process = pool.workers[index].process
+    process.kill()
+    process.wait(10)
+
+
+def test_a_worker_that_dies_is_started_again_with_ids_of_its_own(
+        tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    """A worker killed (a crash, the OOM killer) took half the class's capacity for the rest of
+    the lecture, and /api/health still said two workers. Now it is started again: health says
+    how many serve, its tabs reconnect, and its new sessions' ids are not the dead one's."""
+    settings = WebSettings(port=0, workers=2, data_dir=tmp_path / "data", max_jobs=2)
+    with serve_in_thread(settings) as live:
+        health = _health(live)
+        assert (health["workers"], health["workers_running"]) == (2, 2)
+        pool = live.context.hub._pool  # type: ignore[attr-defined]
+        first = pool.workers[1].process.pid
+        _kill_worker(live, 1)
+        _wait(lambda: pool.workers[1].process.pid != first and pool.workers[1].alive,
+              "worker 1 started again", 60)
+        assert _health(live)["workers_running"] == 2
+        assert pool.restarts == 1
+
+        def check() -> None:
+            ids = sorted(s["id"] for s in _sessions(live))
+            assert len(ids) == 2, ids
+            assert ids[0].startswith("tab-0-") and ids[1].startswith("tab-1-r1-"), ids
+            answer = httpx.post(f"{live.url}api/sessions/{ids[1]}/commands",
+                                json={"command": "step", "count": 2}, timeout=20)
+            assert answer.status_code == 200, answer.text
+            assert answer.json()["total_steps"] == 2
+            stale = ids[1].replace("-r1-", "-")  # the ended process's id for that client
+            assert httpx.get(f"{live.url}api/sessions/{stale}").status_code == 404
+
+        asyncio.run(_with_tabs(live, 2, check))
+    assert "worker 1 ended" in caplog.text and "worker 1 started again" in caplog.text
+
+
+def test_a_worker_that_keeps_dying_is_left_stopped_and_the_other_serves(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        caplog: pytest.LogCaptureFixture) -> None:
+    monkeypatch.setattr("app.web.workers.MAX_RESTARTS", 0)
+    settings = WebSettings(port=0, workers=2, data_dir=tmp_path / "data", max_jobs=2)
+    with serve_in_thread(settings) as live:
+        _kill_worker(live, 0)
+        _wait(lambda: _health(live)["workers_running"] == 1, "health: one worker serving")
+        ids = asyncio.run(_with_tabs(live, 2, lambda: sorted(s["id"] for s in _sessions(live))))
+        assert all(i.startswith("tab-1-") for i in ids), ids  # both tabs on the living worker
+    assert "left stopped" in caplog.text
+
+
+def test_a_restarted_workers_ids_never_meet_the_ended_ones() -> None:
+    from app.web.workers import _WORKER_OF, first_job_id, tab_prefix
+
+    assert tab_prefix(1, 0) == "tab-1-" and tab_prefix(1, 2) == "tab-1-r2-"
+    for generation in range(3):
+        match = _WORKER_OF.fullmatch(tab_prefix(1, generation) + "17")
+        assert match is not None and match.group(1) == "1"
+    ids = [{first_job_id(index, 2, generation) + 2 * k for k in range(1000)}
+           for index in range(2) for generation in range(3)]
+    assert sum(map(len, ids)) == len(set().union(*ids))

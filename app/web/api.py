@@ -46,6 +46,8 @@ class Health(BaseModel):
     shared: bool
     sessions: int
     workers: int = Field(description="Processes the tabs' sessions run in (serve --workers).")
+    workers_running: int = Field(description="How many of them serve now: fewer while one that "
+                                 "ended is being started again, or after one ended for good.")
     reading: str = Field(description="The reading new sessions start under (serve --reading).")
     readings: list[str] = Field(description="The named readings a session can switch to.")
 
@@ -104,6 +106,7 @@ def health(context: Context) -> Health:
         shared=context.settings.shared,
         sessions=len(context.hub.sessions()),
         workers=1 if context.settings.shared else context.settings.workers,
+        workers_running=1 if context.running is None else context.running(),
         reading=context.settings.reading,
         readings=reading_names(),
     )

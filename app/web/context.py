@@ -62,6 +62,8 @@ class WebContext:
     route: Callable[[], AbstractContextManager[Upstream]] | None = None
     """The viser server a new viewer websocket goes to, held while it is open (None: this
     process's own viser server)."""
+    running: Callable[[], int] | None = None
+    """How many of the worker processes serve now (None: this process serves its sessions)."""
 
     @contextlib.contextmanager
     def viewer_port(self) -> Iterator[Upstream]:

@@ -143,7 +143,8 @@ def start_workers(settings: WebSettings, world: WorldView, storage: Storage) -> 
 
     pool = WorkerPool(settings)
     return WebContext(settings=settings, world=world, viser_server=None, hub=WorkerHub(pool),
-                      jobs=WorkerJobs(pool), storage=storage, route=pool.route)
+                      jobs=WorkerJobs(pool), storage=storage, route=pool.route,
+                      running=lambda: pool.running)
 
 
 def stop_context(context: WebContext) -> None:

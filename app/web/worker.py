@@ -16,10 +16,11 @@ request            arguments                                answer
 ``stop``                                                    ``None``, then the worker ends
 =================  =======================================  ===============================
 
-The front starts it as ``python -m app.web.worker FD INDEX COUNT`` (FD: its end of a socket
-pair, wrapped as a :class:`multiprocessing.connection.Connection`) and sends the settings
-first. A request is ``(id, name, args)``; the answer ``(id, "ok" | "cancelled" | "missing" |
-"timeout" | "error", value)``. Unasked, the worker sends ``(None, "ready", (viser_port,
+The front starts it as ``python -m app.web.worker FD INDEX COUNT GENERATION`` (FD: its end
+of a socket pair, wrapped as a :class:`multiprocessing.connection.Connection`; GENERATION: 0,
+or how often this worker has been started again) and sends the settings first. A request
+is ``(id, name, args)``; the answer ``(id, "ok" | "cancelled" | "missing" | "timeout" |
+"error", value)``. Unasked, the worker sends ``(None, "ready", (viser_port,
 relay_key))`` once started and ``(None, "worlds_saved", names)`` after its editor saved a
 world (the front then tells the other workers). Requests are served in a small thread pool,
 so a command waiting for its session does not hold up a listing. The worker ends when asked,
@@ -45,9 +46,11 @@ log = logging.getLogger(__name__)
 COMMAND_TIMEOUT = 10.0
 
 
-def run_worker(settings: WebSettings, index: int, count: int, conn: Connection) -> None:
+def run_worker(settings: WebSettings, index: int, count: int, conn: Connection,
+               generation: int = 0) -> None:
     """The worker's main (a spawned process): start, tell the front the viser port, serve."""
     from app.web.main import start_context, stop_context
+    from app.web.workers import first_job_id, tab_prefix
     from app.web.worlds import load_world_view
 
     storage = Storage(settings.data_dir or default_data_dir())
@@ -59,7 +62,8 @@ def run_worker(settings: WebSettings, index: int, count: int, conn: Connection) 
             conn.send(message)
 
     context = start_context(
-        settings, world, storage, tab_prefix=f"tab-{index}-", job_ids=(index + 1, count),
+        settings, world, storage, tab_prefix=tab_prefix(index, generation),
+        job_ids=(first_job_id(index, count, generation), count),
         on_worlds_saved=lambda names: send((None, "worlds_saved", names)))
     assert context.viser_server is not None
     # the key goes only through this pipe: the front's relay needs it (app/web/viserguard.py)
@@ -142,15 +146,16 @@ def _handle(context: WebContext, name: str, args: tuple[Any, ...]) -> tuple[str,
 
 
 def main(argv: list[str]) -> None:
-    """``python -m app.web.worker FD INDEX COUNT``: FD is this worker's end of the pipe; the
-    front sends the :class:`WebSettings` first."""
+    """``python -m app.web.worker FD INDEX COUNT [GENERATION]``: FD is this worker's end of the
+    pipe; the front sends the :class:`WebSettings` first."""
     from app.web.cores import tune_interpreter
 
     conn = Connection(int(argv[0]))
     settings = conn.recv()
     if settings.tune_process:  # as the front's settings ask (`rlpr-lab serve` does)
         tune_interpreter(core_index=int(argv[1]))
-    run_worker(settings, int(argv[1]), int(argv[2]), conn)
+    run_worker(settings, int(argv[1]), int(argv[2]), conn,
+               int(argv[3]) if len(argv) > 3 else 0)
 
 
 if __name__ == "__main__":

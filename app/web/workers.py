@@ -19,6 +19,11 @@ frame clock and job pool; a worker's sessions are ``tab-<worker>-<client>``.
   every worker's dropdowns.
 * Each worker runs at most ``max_jobs // N`` (at least 1) background trainings and
   ``ceil(max_sessions / N)`` tabs.
+* **A worker that ends unasked is started again** (a crash, the kernel's OOM killer), at most
+  :data:`MAX_RESTARTS` times. Its tabs lose their sessions either way; viser's page reconnects
+  by itself, and a reconnecting tab is routed like a new one, to the worker with the fewest
+  tabs. The new process's sessions are ``tab-<worker>-r<generation>-<client>`` and its job ids
+  start :data:`JOB_ID_SPAN` further on, so no id of the ended one is reused.
 """
 
 from __future__ import annotations
@@ -47,7 +52,22 @@ from app.web.viewer import Upstream
 log = logging.getLogger(__name__)
 START_TIMEOUT = 120.0
 CALL_TIMEOUT = 15.0
-_WORKER_OF = re.compile(r"tab-(\d+)-\d+")
+_WORKER_OF = re.compile(r"tab-(\d+)-(?:r\d+-)?\d+")
+MAX_RESTARTS = 3
+"""How often one worker is started again after ending unasked; after that it stays stopped
+and the other workers take its share of the tabs (a worker that keeps dying is not looped)."""
+JOB_ID_SPAN = 1_000_000
+"""Job ids a worker's generation may use before the next generation's start."""
+
+
+def tab_prefix(index: int, generation: int) -> str:
+    """The session ids of worker ``index``'s ``generation``-th process start with this."""
+    return f"tab-{index}-" if generation == 0 else f"tab-{index}-r{generation}-"
+
+
+def first_job_id(index: int, count: int, generation: int) -> int:
+    """Worker ``index`` of ``count`` numbers its jobs from here, one ``count`` apart."""
+    return index + 1 + generation * count * JOB_ID_SPAN
 
 
 class WorkerGone(RuntimeError):
@@ -61,6 +81,7 @@ class Worker:
     index: int
     process: subprocess.Popen[bytes]
     conn: Connection
+    generation: int = 0  # 0 for the first process, k after the k-th restart
     upstream: Upstream = field(default_factory=lambda: Upstream(0))  # its viser server, once ready
     tabs: int = 0  # viewer websockets relayed to it now
     alive: bool = True
@@ -140,47 +161,60 @@ class WorkerPool:
     """Starts, routes to, and stops the workers."""
 
     def __init__(self, settings: WebSettings) -> None:
-        count = settings.workers
-        per_worker = settings.model_copy(update={
+        self._count = count = settings.workers
+        self._settings = settings.model_copy(update={
             "max_jobs": max(1, settings.max_jobs // count),
             "max_sessions": math.ceil(settings.max_sessions / count), "workers": 1})
-        self.workers: list[Worker] = []
-        for index in range(count):
-            # a fresh interpreter (never a fork of this threaded one), its end of a socket
-            # pair as the pipe; it ends when the pipe closes, so also when this process dies.
-            # Its own session: Ctrl+C at the terminal (SIGINT to the foreground process group)
-            # reaches this process only, which then stops the workers in order (close()),
-            # instead of every worker dying at once with a KeyboardInterrupt traceback.
-            mine, theirs = socket.socketpair()
-            process = subprocess.Popen(
-                [sys.executable, "-m", "app.web.worker", str(theirs.fileno()), str(index),
-                 str(count)], pass_fds=[theirs.fileno()], start_new_session=True)
-            theirs.close()
-            conn = Connection(mine.detach())
-            conn.send(per_worker)
-            self.workers.append(Worker(index, process, conn))
         self._route_lock = threading.Lock()
         self._closing = False  # set by close(): a worker ending then is not an error
-        for worker in self.workers:
-            self._wait_ready(worker)
-        self._readers = [threading.Thread(target=self._read, args=(w,), daemon=True,
-                                          name=f"worker-{w.index}-reader")
-                         for w in self.workers]
-        for reader in self._readers:
-            reader.start()
-
-    def _wait_ready(self, worker: Worker) -> None:
-        if not worker.conn.poll(START_TIMEOUT):
+        self.restarts = 0  # workers started again after ending unasked
+        self.workers: list[Worker] = [self._spawn(index, 0) for index in range(count)]
+        try:
+            for worker in self.workers:
+                self._wait_ready(worker)
+        except RuntimeError:
             self.close()
+            raise
+        for worker in self.workers:
+            self._start_reader(worker)
+
+    def _spawn(self, index: int, generation: int) -> Worker:
+        # a fresh interpreter (never a fork of this threaded one), its end of a socket pair
+        # as the pipe; it ends when the pipe closes, so also when this process dies. Its own
+        # session: Ctrl+C at the terminal (SIGINT to the foreground process group) reaches
+        # this process only, which then stops the workers in order (close()), instead of
+        # every worker dying at once with a KeyboardInterrupt traceback.
+        mine, theirs = socket.socketpair()
+        process = subprocess.Popen(
+            [sys.executable, "-m", "app.web.worker", str(theirs.fileno()), str(index),
+             str(self._count), str(generation)], pass_fds=[theirs.fileno()],
+            start_new_session=True)
+        theirs.close()
+        conn = Connection(mine.detach())
+        conn.send(self._settings)
+        return Worker(index, process, conn, generation=generation)
+
+    def _start_reader(self, worker: Worker) -> None:
+        threading.Thread(target=self._read, args=(worker,), daemon=True,
+                         name=f"worker-{worker.index}-reader").start()
+
+    @staticmethod
+    def _wait_ready(worker: Worker) -> None:
+        if not worker.conn.poll(START_TIMEOUT):
             raise RuntimeError(f"worker {worker.index} did not start in {START_TIMEOUT:.0f} s")
         try:
             _, kind, (port, key) = worker.conn.recv()
         except EOFError:
-            self.close()
             raise RuntimeError(f"worker {worker.index} ended while starting "
                                "(its error is printed above)") from None
         assert kind == "ready", kind
         worker.upstream = Upstream(port, key)
+
+    @property
+    def running(self) -> int:
+        """The workers serving now (fewer than ``--workers`` while one is being started
+        again, or after one has ended for good)."""
+        return sum(1 for worker in self.workers if worker.alive)
 
     def _read(self, worker: Worker) -> None:
         while True:
@@ -192,10 +226,43 @@ class WorkerPool:
                 self._event(worker, status, value)
             else:
                 worker.resolve(request_id, status, value)
-        if worker.alive and not self._closing:
-            log.error("worker %d ended (exit code %s); its tabs are disconnected",
-                      worker.index, worker.process.poll())
+        unasked = worker.alive and not self._closing
         worker.gone()
+        if unasked:
+            log.error("worker %d ended (exit code %s); its tabs are disconnected and "
+                      "reconnect to the other workers", worker.index, worker.process.wait())
+            self._restart(worker)
+
+    def _restart(self, ended: Worker) -> None:
+        """Start the worker that ``ended`` again, in its place (in its reader's thread)."""
+        if ended.generation >= MAX_RESTARTS:
+            log.error("worker %d has ended %d times: it is left stopped, and the other workers "
+                      "serve every tab", ended.index, ended.generation + 1)
+            return
+        ended.conn.close()
+        try:
+            worker = self._spawn(ended.index, ended.generation + 1)
+        except OSError as error:
+            log.error("worker %d could not be started again: %s", ended.index, error)
+            return
+        try:
+            self._wait_ready(worker)
+        except RuntimeError as error:
+            log.error("worker %d could not be started again: %s", ended.index, error)
+            worker.process.kill()
+            worker.process.wait()
+            worker.conn.close()
+            return
+        with self._route_lock:
+            closing = self._closing
+            if not closing:
+                self.workers[ended.index] = worker
+                self.restarts += 1
+        if closing:  # close() began meanwhile: it no longer sees this one
+            self._stop(worker, 15.0)
+            return
+        log.warning("worker %d started again", ended.index)
+        self._start_reader(worker)
 
     def _event(self, source: Worker, kind: str, value: Any) -> None:
         if kind == "worlds_saved":
@@ -225,19 +292,29 @@ class WorkerPool:
         return self.workers[int(match.group(1))]
 
     def close(self, timeout: float = 15.0) -> None:
-        self._closing = True
-        for worker in self.workers:
+        with self._route_lock:
+            self._closing = True
+            workers = list(self.workers)
+        for worker in workers:
             if worker.alive:
                 with contextlib.suppress(Exception):
                     worker.call("stop", timeout=timeout)
             worker.alive = False
-        for worker in self.workers:
-            try:
-                worker.process.wait(timeout)
-            except subprocess.TimeoutExpired:
-                worker.process.terminate()
-                worker.process.wait(5)
-            worker.conn.close()
+        for worker in workers:
+            self._stop(worker, timeout)
+
+    @staticmethod
+    def _stop(worker: Worker, timeout: float) -> None:
+        if worker.alive:
+            with contextlib.suppress(Exception):
+                worker.call("stop", timeout=timeout)
+            worker.alive = False
+        try:
+            worker.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            worker.process.terminate()
+            worker.process.wait(5)
+        worker.conn.close()
 
 
 class WorkerHub:
