@@ -120,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
     from rlpr.readings import DEFAULT_READING
+    from rlpr.warmup import compile_kernels
 
     reading_arg(args.reading)  # an unknown name is a one-line error
     settings = WebSettings(
@@ -133,6 +134,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--world {args.world}: {error}") from None
     sock = bind(args.host, args.port)
     url = url_for(args.host, sock.getsockname()[1])
+    # on a new machine the first tab would wait ~20 s for them, its first training 12 s more
+    compile_kernels(lambda line: print(line, flush=True))
     server = uvicorn.Server(server_config(app))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
     print(f"new sessions start under reading {settings.reading}", flush=True)

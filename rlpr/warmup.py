@@ -1,0 +1,79 @@
+"""Compile the compiled kernels before they are first needed, once per machine.
+
+numba compiles a kernel at its first call and keeps it in its cache (``cache=True``, next to
+the sources). On a new machine the first call of the live learner's kernels took 19-26 s, and
+a training's first 12 s more: a server's first tab showed no scene for that long, and its first
+training sat at 0 %. :func:`compile_kernels` makes those first calls up front (``rlpr-lab
+serve`` does, before it serves) and says so when it takes a while; where the kernels are
+cached it only loads them, in 0.6-0.7 s.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+from collections.abc import Callable
+
+NOTICE_AFTER = 3.0
+"""Seconds after which the kernels count as not cached (loading them took 0.6-0.7 s here;
+compiling them, 21 s)."""
+
+
+def warm_live() -> None:
+    """The kernels of a session stepping live: tabular and GRLPR, both RLPR variants."""
+    from rlpr.live import LiveAgent
+    from rlpr.qlambda import LearnConfig
+    from sim.config import SimConfig
+    from sim.loading import load_world
+
+    world = load_world("office")
+    for grlpr in (False, True):
+        agent = LiveAgent(world, SimConfig(rho=5.0), LearnConfig(grlpr=grlpr),
+                          variant="split" if grlpr else "eq1")
+        agent.run(50)
+        agent.step()
+
+
+def warm_training() -> None:
+    """The kernels of a training with its test blocks (``rlpr.training.run_training``)."""
+    from rlpr.qlambda import LearnConfig
+    from rlpr.training import TrainConfig, new_state, run_training
+    from sim.loading import load_world
+
+    config = TrainConfig(episodes=2, test_every=1, learn=LearnConfig(grlpr=True))
+    run_training(new_state(config, load_world("office")))
+
+
+def compile_kernels(report: Callable[[str], None]) -> float:
+    """Compile (or load) the live and the training kernels; returns the seconds it took.
+    When that takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening,
+    and the training's kernels are compiled in a second process meanwhile (compiling is
+    single-threaded)."""
+    start = time.perf_counter()
+    failed: list[BaseException] = []
+
+    def warm() -> None:
+        try:
+            warm_live()
+            warm_training()
+        except BaseException as error:  # re-raised in the caller's thread
+            failed.append(error)
+
+    thread = threading.Thread(target=warm, name="compile-kernels", daemon=True)
+    thread.start()
+    thread.join(NOTICE_AFTER)
+    if thread.is_alive():
+        report("compiling the simulator's and the learner's kernels for this machine; "
+               "once, then they are cached (about half a minute) ...")
+        helper = multiprocessing.get_context("spawn").Process(
+            target=warm_training, name="compile-training-kernels", daemon=True)
+        helper.start()
+        thread.join()
+        helper.join()
+    if failed:
+        raise failed[0]
+    seconds = time.perf_counter() - start
+    if seconds > NOTICE_AFTER:
+        report(f"kernels compiled in {seconds:.0f} s")
+    return seconds

@@ -1,0 +1,37 @@
+"""``rlpr.warmup``: the kernels compiled before a server serves, and a word when that is slow."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from rlpr import warmup
+
+
+def test_cached_kernels_load_without_a_word() -> None:
+    warmup.compile_kernels(lambda line: None)  # compiled now, if they were not yet
+    said: list[str] = []
+    seconds = warmup.compile_kernels(said.append)
+    assert said == [] and seconds < warmup.NOTICE_AFTER
+
+
+def test_a_slow_compile_is_announced_before_and_timed_after(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    said: list[tuple[float, str]] = []
+    start = time.perf_counter()
+    monkeypatch.setattr(warmup, "warm_live", lambda: time.sleep(3.6))
+    warmup.compile_kernels(lambda line: said.append((time.perf_counter() - start, line)))
+    assert [line.split(" ")[0] for _, line in said] == ["compiling", "kernels"], said
+    assert said[0][0] < 3.5  # said while compiling, not after
+    assert re.fullmatch(r"kernels compiled in \d+ s", said[1][1]), said
+
+
+def test_a_failing_warm_up_is_raised_in_the_caller(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken() -> None:
+        raise RuntimeError("no world")
+
+    monkeypatch.setattr(warmup, "warm_live", broken)
+    with pytest.raises(RuntimeError, match="no world"):
+        warmup.compile_kernels(lambda line: None)
