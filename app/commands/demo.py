@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from app.commands import compile_first
 from app.errors import UserError
 
 
@@ -56,6 +57,7 @@ def run_build(args: argparse.Namespace) -> int:
             raise UserError(f"--only: no demo policy {unknown[0]!r} (known: "
                             f"{', '.join(sorted(known))})")
         specs = tuple(s for s in SPECS if s.name in args.only)
+    compile_first()
     start = time.monotonic()
 
     def progress(message: str) -> None:

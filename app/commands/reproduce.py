@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from app.commands import compile_first
 from app.errors import UserError
 from rlpr.readings import DEFAULT_READING, get_reading, reading_names
 
@@ -104,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         return _dry_run(jobs, out, args.workers)
     out.mkdir(parents=True, exist_ok=True)
     command = "rlpr-lab reproduce " + " ".join(shlex.quote(a) for a in _argv(args))
+    compile_first(args.quiet)  # once here, not in every worker process at once
     start = time.perf_counter()
     try:
         with open_executor(args.workers, args.dask) as executor:
@@ -161,6 +163,7 @@ def _calibration(args: argparse.Namespace) -> int:
         return _dry_run(rung_jobs(screen_design(scale.design), scale.rungs[0], scale), out,
                         args.workers)
     out.mkdir(parents=True, exist_ok=True)
+    compile_first(args.quiet)  # once here, not in every worker process at once
     start = time.perf_counter()
     try:
         with open_executor(args.workers, args.dask) as executor:

@@ -10,6 +10,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from app.commands import compile_first
 from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError
 
@@ -231,6 +232,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--checkpoint-every: expected 0 (none) or a number of episodes, got "
                         f"{every}")
     state = _prepared_state(args, world, config, out)
+    compile_first(args.quiet)
     progress = _progress(args, config.episodes, state.episodes_done)
     done = [state.episodes_done]  # episodes at the last block seen
 
