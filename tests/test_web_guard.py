@@ -13,7 +13,7 @@ import pytest
 import viser
 from fastapi.testclient import TestClient
 from viser import _messages
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosedError, InvalidStatus
 from websockets.sync.client import connect
 
 from app.web import WebSettings, create_app
@@ -141,3 +141,38 @@ def test_an_update_of_anything_but_the_value_is_dropped(keyed_server: viser.Vise
     _update(keyed_server, slider, 7, label="hacked")
     _update(keyed_server, slider, 8, made_up=1)
     assert (slider.value, slider.label) == (5, "rho")
+
+
+@pytest.mark.parametrize("frame", [b"\x00\x01garbage", "a text frame", b"\x81\xa4type\xa3Bad"],
+                         ids=["not-msgpack", "text", "unknown-type"])
+def test_a_frame_viser_cannot_read_is_one_warning_line(
+        keyed_server: viser.ViserServer, caplog: pytest.LogCaptureFixture,
+        frame: bytes | str) -> None:
+    """Each gave viser's "connection handler failed" with a traceback in the server's log."""
+    with caplog.at_level(logging.INFO, logger="websockets.server"), connect(
+            f"ws://127.0.0.1:{keyed_server.get_port()}", subprotocols=[PROTOCOL],  # type: ignore[list-item]
+            additional_headers={RELAY_HEADER: relay_key(keyed_server) or ""},
+            open_timeout=5) as ws:
+        ws.send(frame)
+        with pytest.raises(ConnectionClosedError):  # viser closes the connection (1011)
+            while True:
+                ws.recv(timeout=5)
+    records = [r for r in caplog.records if r.name == "websockets.server"
+               and r.levelno >= logging.WARNING]
+    assert len(records) == 1, [r.getMessage() for r in records]
+    (record,) = records
+    assert record.levelno == logging.WARNING and record.exc_info is None
+    assert "sent a message viser cannot read" in record.getMessage()
+
+
+def test_other_handler_failures_keep_their_traceback() -> None:
+    from app.web.viserguard import UnreadableFrames
+
+    try:
+        raise RuntimeError("a bug of ours")
+    except RuntimeError as error:
+        record = logging.LogRecord("websockets.server", logging.ERROR, __file__, 1,
+                                   "connection handler failed", (), (type(error), error,
+                                                                     error.__traceback__))
+    assert UnreadableFrames().filter(record)
+    assert record.levelno == logging.ERROR and record.exc_info is not None

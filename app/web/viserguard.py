@@ -20,6 +20,11 @@ string or a number past the slider's end gave a traceback in the log for each me
 out-of-range count reached a training job. :func:`fit_value` takes what viser's own client can
 send (a finite number within the input's bounds, clamped to them; an option of a dropdown; a
 bool for a checkbox; text), and anything else is dropped with one warning line.
+
+**Frames viser cannot read.** A websocket message that is not one of viser's (not msgpack, a
+text frame, an unknown type) ends that connection inside viser's reader, and ``websockets``
+logged it as "connection handler failed" with a traceback. :class:`UnreadableFrames` makes it
+one warning line; a failure anywhere else keeps its traceback.
 """
 
 from __future__ import annotations
@@ -130,11 +135,40 @@ def fit_value(state: Any, value: Any) -> Any:
     return value
 
 
+class UnreadableFrames(logging.Filter):
+    """On ``websockets.server``: "connection handler failed" because viser could not read a
+    message a client sent becomes one warning line, without the traceback."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        error = record.exc_info[1] if record.exc_info else None
+        if error is None or not _raised_reading(error):
+            return True
+        what = (str(error) or "a text frame, not a binary one"
+                if isinstance(error, AssertionError) else str(error))
+        record.msg, record.args = ("closed a viewer connection that sent a message viser "
+                                   "cannot read (%s: %.120s)", (type(error).__name__, what))
+        record.levelno, record.levelname = logging.WARNING, "WARNING"
+        record.exc_info = record.exc_text = None
+        return True
+
+
+def _raised_reading(error: BaseException) -> bool:
+    """Whether ``error`` came out of viser's reading of a client's message."""
+    frames = []
+    tb = error.__traceback__
+    while tb is not None:
+        frames.append(tb.tb_frame.f_code.co_name)
+        tb = tb.tb_next
+    return bool(frames) and "_message_consumer" in frames and frames[-1] in (
+        "_message_consumer", "deserialize")
+
+
 def install() -> None:
-    """Put the relay key's check into viser's ``serve`` and the value check before viser's
-    handling of panel updates (idempotent)."""
+    """Put the relay key's check into viser's ``serve``, the value check before viser's
+    handling of panel updates and :class:`UnreadableFrames` on its log (idempotent)."""
     if getattr(_gui_api.GuiApi, "_rlpr_guarded", False):
         return
+    logging.getLogger("websockets.server").addFilter(UnreadableFrames())
     # viser's module calls websockets.asyncio.server.serve by that path: swap it there only
     _infra.websockets = _ModuleWithServe(_infra.websockets)  # type: ignore[assignment]
     original = _gui_api.GuiApi._handle_gui_updates
