@@ -237,6 +237,12 @@ class Storage:
         ]
         return builtin + sorted(user, key=lambda entry: entry.name)
 
+    def shadowed_worlds(self) -> list[Path]:
+        """User world files named like a shipped world: never listed or loaded, since the
+        shipped one comes first (a file put in the folder by hand; saving refuses the name)."""
+        taken = set(self.builtin_names())
+        return [p for p in _named_files(self.worlds_dir, ".json") if p.stem in taken]
+
     def find_world(self, name: str) -> WorldEntry:
         check_name(name, "world")
         if self._builtin_path(name).is_file():

@@ -104,6 +104,25 @@ def test_list(capsys: pytest.CaptureFixture[str]) -> None:
     assert all(len(line.split(maxsplit=1)) == 2 for line in out.splitlines())
 
 
+def test_a_user_file_named_like_a_shipped_world_is_named_not_silently_hidden(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path,
+        caplog: pytest.LogCaptureFixture) -> None:
+    from app.web import WebSettings, create_app
+
+    worlds = tmp_path / "data" / "worlds"
+    worlds.mkdir(parents=True)
+    (worlds / "office.json").write_text("{}")
+    shipped = Path(__file__).parents[1] / "worlds" / "floor.json"
+    (worlds / "mine.json").write_text(shipped.read_text())
+    code, out, err = run(capsys, "world", "list", "--data-dir", str(tmp_path / "data"))
+    assert code == 0
+    assert [line.split()[0] for line in out.splitlines()] == [*list_worlds(), "mine"]
+    assert err == (f"rlpr-lab: note: {worlds / 'office.json'} is not offered: 'office' is a "
+                   "shipped world's name; rename the file to use it\n")
+    create_app(WebSettings(data_dir=tmp_path / "data"))
+    assert "office.json is not offered" in caplog.text
+
+
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_render(capsys: pytest.CaptureFixture[str], tmp_path: Path, suffix: str) -> None:
     out_path = tmp_path / "sub" / f"office{suffix}"

@@ -114,7 +114,8 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    for entry in storage_for(args.data_dir).list_worlds():
+    storage = storage_for(args.data_dir)
+    for entry in storage.list_worlds():
         marker = "" if entry.origin == "built-in" else "(user) "
         try:
             world = load_world(entry.path)
@@ -125,6 +126,9 @@ def run_list(args: argparse.Namespace) -> int:
         if len(first) > 100:
             first = first[:97] + "..."
         print(f"{entry.name:<20} {marker}{first}")
+    for path in storage.shadowed_worlds():
+        print(f"rlpr-lab: note: {path} is not offered: {path.stem!r} is a shipped world's "
+              "name; rename the file to use it", file=sys.stderr)
     return 0
 
 

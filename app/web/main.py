@@ -158,6 +158,9 @@ def create_app(settings: WebSettings) -> FastAPI:
     storage = Storage(settings.data_dir or default_data_dir())
     for path in storage.remove_stale_temp_files():
         log.info("removed %s: left by a write that never finished", path.name)
+    for path in storage.shadowed_worlds():
+        log.warning("%s is not offered: %r is a shipped world's name; rename the file to use it",
+                    path, path.stem)
     # a user world by name, else a shipped one or a path; raises ValueError for a bad world
     world = load_world_view(storage.world_source(settings.world))
 
