@@ -1,5 +1,5 @@
 // Inlined at the top of viser's client page by app/web/viewer.py, before viser's own script.
-// Four changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
+// Five changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
 // no GPU, as in the browser tests, in virtual machines and on many classroom machines), where
 // every pixel of every frame is computed on the CPU (docs/web.md, "What a frame costs in the
 // browser"). `window.rlprViewer` is for tests.
@@ -35,14 +35,30 @@
 //    (100 ms); scene messages that arrive meanwhile are applied, and drawn with the answer,
 //    which is always drawn before a frame is held again. A playing scene skips a frame or so
 //    per input. Dragging a slider's handle (pointer events, not "input") is drawn as before.
+//    The frame in which viser applies the answer is not drawn either: viser applies a batch
+//    in the animation frame after it arrives, but what goes through React (the panel, most
+//    scene nodes) is committed only after that frame's render, which would draw the old scene
+//    and keep the page's thread for a frame; the next frame draws the answer.
 //    With a GPU a frame is cheap and nothing is held back. `answers` counts what happened;
-//    `answers.enabled = false` switches this off (for A/B probes).
+//    `answers.enabled = false` switches this off, `answers.skipApplying = false` only the
+//    skipped frame (for A/B probes).
+//
+// 5. No frame that would draw what the canvas already shows. viser draws for 250 ms after
+//    every batch, so a session playing at 10 steps/s (10 batches a second) kept software
+//    WebGL drawing 60 frames a second, 50 of them the same picture: 1.35 cores of Chromium
+//    here. In software WebGL a frame is drawn only while something may have changed: in the
+//    FRAMES_AFTER_BATCH frames after a batch arrived (its React updates land a frame late),
+//    when the camera or the canvas size has changed, within INPUT_MS of the pointer, wheel,
+//    keys or touch, and at least every REDRAW_MS whatever happened. `onDemand` counts the
+//    frames drawn and skipped; `onDemand.enabled = false` switches this off.
 (() => {
   "use strict";
   const state = (window.rlprViewer = {
     renderer: null, scene: null, camera: null, backgroundQuad: null, webglRenderer: undefined,
     softwareWebGL: undefined,
-    answers: { enabled: true, awaited: 0, answered: 0, timedOut: 0, held: 0 },
+    answers: { enabled: true, skipApplying: true, awaited: 0, answered: 0, timedOut: 0, held: 0,
+      applied: 0 },
+    onDemand: { enabled: true, drawn: 0, skipped: 0 },
   });
 
   // --- 1. no multisampling in software WebGL ---------------------------------------------
@@ -105,6 +121,8 @@
   let heldSinceDrawn = false; // a frame was held back and none drawn since
   let heldTimer = null;
   let drawNext = false; // an answer is drawn before any frame is held again
+  let applying = false; // the answer has arrived: the frame that applies it is not drawn
+  let batches = 0; // message batches viser's worker has handed to the page
   const onPanelInput = (event) => {
     const target = event.target;
     if (!(target instanceof Element) || target.closest("canvas") !== null) return;
@@ -126,10 +144,12 @@
         super(...args);
         this.addEventListener("message", (event) => {
           const data = event.data;
-          if (awaitingUntil !== 0 && data && data.type === "message_batch"
-              && Array.isArray(data.messages) && data.messages.some(isAnswer)) {
+          if (!data || data.type !== "message_batch") return;
+          batches++;
+          if (awaitingUntil !== 0 && Array.isArray(data.messages) && data.messages.some(isAnswer)) {
             awaitingUntil = 0;
-            drawNext = true;
+            applying = answers.skipApplying;
+            drawNext = !applying;
             answers.answered++;
           }
         });
@@ -138,7 +158,23 @@
   }
   // true while a frame must wait for the answer; after the wait has run out, one frame is
   // drawn even if nothing asks for one (viser's 250 ms of frames after a batch normally do)
+  const drawIfStillHeld = (renderer, scene, camera, after) => {
+    if (heldTimer !== null) return;
+    heldTimer = setTimeout(() => {
+      heldTimer = null;
+      // the wrapped render below holds it again while an answer is still awaited
+      requestAnimationFrame(() => { if (heldSinceDrawn) drawAnyway(renderer, scene, camera); });
+    }, after);
+  };
   const holdFrame = (renderer, scene, camera) => {
+    if (applying) { // this frame applies the answer; React commits it after the frame
+      applying = false;
+      drawNext = true;
+      heldSinceDrawn = true;
+      answers.applied++;
+      drawIfStillHeld(renderer, scene, camera, 50); // viser normally asks for the next frame
+      return true;
+    }
     if (awaitingUntil === 0 || drawNext) return false;
     const left = awaitingUntil - performance.now();
     if (left <= 0) {
@@ -148,14 +184,47 @@
     }
     answers.held++;
     heldSinceDrawn = true;
-    if (heldTimer === null) {
-      heldTimer = setTimeout(() => {
-        heldTimer = null;
-        // the wrapped render below holds it again while an answer is still awaited
-        requestAnimationFrame(() => { if (heldSinceDrawn) renderer.render(scene, camera); });
-      }, left + 1);
-    }
+    drawIfStillHeld(renderer, scene, camera, left + 1);
     return true;
+  };
+
+  // --- 5. no frame that would draw what the canvas already shows -------------------------
+  const FRAMES_AFTER_BATCH = 3;
+  const INPUT_MS = 500;
+  const REDRAW_MS = 250;
+  const onDemand = state.onDemand;
+  let lastInput = 0;
+  let lastDrawn = 0;
+  let drawnBatches = []; // `batches` at the last FRAMES_AFTER_BATCH frames drawn
+  let drawnView = "";
+  let forced = false; // drawAnyway: a held frame drawn unasked, never skipped
+  for (const kind of ["pointermove", "pointerdown", "pointerup", "wheel", "keydown", "touchstart",
+    "touchmove"]) {
+    document.addEventListener(kind, () => { lastInput = performance.now(); },
+      { capture: true, passive: true });
+  }
+  // the camera's own pose (its matrixWorld is brought up to date only inside the render)
+  const viewOf = (renderer, camera) => {
+    const canvas = renderer.domElement;
+    return `${camera.position.toArray().join()}|${camera.quaternion.toArray().join()}|`
+      + `${camera.projectionMatrix.elements.join()}|${canvas.width}x${canvas.height}`;
+  };
+  const unchanged = (renderer, camera, now) => {
+    if (!onDemand.enabled || forced || !isSoftwareWebGL()) return false;
+    return drawnBatches.length === FRAMES_AFTER_BATCH && drawnBatches[0] === batches
+      && now - lastInput > INPUT_MS && now - lastDrawn < REDRAW_MS
+      && viewOf(renderer, camera) === drawnView;
+  };
+  const noteDrawn = (renderer, camera, now) => {
+    onDemand.drawn++;
+    lastDrawn = now;
+    drawnBatches.push(batches);
+    if (drawnBatches.length > FRAMES_AFTER_BATCH) drawnBatches = drawnBatches.slice(1);
+    drawnView = viewOf(renderer, camera);
+  };
+  const drawAnyway = (renderer, scene, camera) => {
+    forced = true;
+    try { renderer.render(scene, camera); } finally { forced = false; }
   };
 
   const hub = window.__THREE_DEVTOOLS__ || (window.__THREE_DEVTOOLS__ = new EventTarget());
@@ -175,7 +244,13 @@
         state.camera = camera;
         if (isSoftwareWebGL()) hideLineFringes(scene);
         if (holdFrame(this, scene, camera)) return undefined;
+        const now = performance.now();
+        if (unchanged(this, camera, now)) {
+          onDemand.skipped++;
+          return undefined;
+        }
         heldSinceDrawn = drawNext = false;
+        noteDrawn(this, camera, now);
       }
       return render.call(this, scene, camera);
     };

@@ -17,7 +17,7 @@ from browser_support import wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web import WebSettings
-from app.web.commands import Play, Reset, Step
+from app.web.commands import Pause, Play, Reset, SetSpeed, Step
 from app.web.live import LiveApp
 from app.web.session import Session
 from app.web.view import ANSWER_ATTRIBUTE
@@ -356,6 +356,72 @@ def test_a_typed_value_is_answered_by_the_next_frame_drawn(
     assert after["awaited"] - before["awaited"] == 3, (before, after)
     assert after["answered"] - before["answered"] == 3, (before, after)
     assert after["timedOut"] == before["timedOut"], (before, after)
+    # and the frame that applies each answer is not drawn: its scene would be the old one
+    assert after["applied"] - before["applied"] == 3, (before, after)
+
+
+_DRAWS = ("() => ({...window.rlprViewer.onDemand, "
+          "frame: window.rlprViewer.renderer.info.render.frame, t: performance.now()})")
+
+
+def _draws_per_second(frame: Any, seconds: float) -> tuple[float, float]:
+    """Frames drawn and render calls skipped per second, over ``seconds``."""
+    first = frame.evaluate(_DRAWS)
+    time.sleep(seconds)
+    last = frame.evaluate(_DRAWS)
+    elapsed = (last["t"] - first["t"]) / 1000
+    return ((last["frame"] - first["frame"]) / elapsed,
+            (last["skipped"] - first["skipped"]) / elapsed)
+
+
+def _playing_at_ten(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator, Any]:
+    """A tab whose session plays at 10 steps/s; the page, its viewer and the viewer's frame."""
+    page, viewer = open_viewer(browser, live)
+    session = the_session(live)
+    frame = next(f for f in page.frames if "/viewer" in f.url)
+    frame.wait_for_function("() => window.rlprViewer.renderer !== null",
+                            timeout=CONNECT_TIMEOUT_MS)
+    session.send(SetSpeed(10.0)).result(10)
+    session.send(Play()).result(10)
+    time.sleep(1.0)
+    return page, viewer, frame
+
+
+def test_software_webgl_draws_no_frame_it_has_drawn_already(
+    live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
+) -> None:
+    """viser draws for 250 ms after every batch: at 10 steps/s software WebGL drew 60 frames a
+    second, 50 of them the same picture (``static/viewer-hooks.js``, part 5)."""
+    page, viewer, frame = _playing_at_ten(browser, live_app)
+    drawn, skipped = _draws_per_second(frame, 3.0)
+    assert skipped > 10 and drawn < 45, (drawn, skipped)  # 60 and 0 without part 5
+    the_session(live_app).send(Pause()).result(10)
+    # what changes is still drawn: a step of a paused session, and the camera
+    canvas = viewer.locator("canvas").first
+    page.wait_for_timeout(600)
+    still = canvas.screenshot()
+    page.wait_for_timeout(600)
+    assert canvas.screenshot() == still  # nothing changed, the same picture
+    viewer.get_by_role("button", name="Step").click()
+    wait_for(lambda: sessions(live_app)[0]["total_steps"] > 0, what="a step")
+    page.wait_for_timeout(400)
+    stepped = canvas.screenshot()
+    assert stepped != still
+    box = canvas.bounding_box()
+    assert box is not None
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.wheel(0, -400)  # zoom in: viser's camera moves, no batch
+    page.wait_for_timeout(800)
+    assert canvas.screenshot() != stepped
+    screenshot(page, "zoomed")
+
+
+def test_a_gpu_draws_every_frame_viser_asks_for(live_app: LiveApp,
+                                                browser: BrowserContext) -> None:
+    browser.add_init_script(_FAKE_GPU)
+    _, _, frame = _playing_at_ten(browser, live_app)
+    _, skipped = _draws_per_second(frame, 2.0)
+    assert skipped == 0
 
 
 def test_a_gpu_holds_no_frame_back(live_app: LiveApp, browser: BrowserContext) -> None:
