@@ -63,7 +63,8 @@ def compile_kernels(report: Callable[[str], None]) -> float:
     thread = threading.Thread(target=warm, name="compile-kernels", daemon=True)
     thread.start()
     thread.join(NOTICE_AFTER)
-    if thread.is_alive():
+    slow = thread.is_alive()
+    if slow:
         report("compiling the simulator's and the learner's kernels for this machine; "
                "once, then they are cached (about half a minute) ...")
         helper = multiprocessing.get_context("spawn").Process(
@@ -74,6 +75,6 @@ def compile_kernels(report: Callable[[str], None]) -> float:
     if failed:
         raise failed[0]
     seconds = time.perf_counter() - start
-    if seconds > NOTICE_AFTER:
+    if slow:
         report(f"kernels compiled in {seconds:.0f} s")
     return seconds

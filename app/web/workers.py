@@ -167,7 +167,6 @@ class WorkerPool:
             "max_sessions": math.ceil(settings.max_sessions / count), "workers": 1})
         self._route_lock = threading.Lock()
         self._closing = False  # set by close(): a worker ending then is not an error
-        self.restarts = 0  # workers started again after ending unasked
         self.workers: list[Worker] = [self._spawn(index, 0) for index in range(count)]
         try:
             for worker in self.workers:
@@ -209,6 +208,11 @@ class WorkerPool:
                                "(its error is printed above)") from None
         assert kind == "ready", kind
         worker.upstream = Upstream(port, key)
+
+    @property
+    def restarts(self) -> int:
+        """Workers started again after ending unasked, so far."""
+        return sum(worker.generation for worker in self.workers)
 
     @property
     def running(self) -> int:
@@ -257,9 +261,9 @@ class WorkerPool:
             closing = self._closing
             if not closing:
                 self.workers[ended.index] = worker
-                self.restarts += 1
         if closing:  # close() began meanwhile: it no longer sees this one
-            self._stop(worker, 15.0)
+            self._ask_to_stop(worker, 15.0)
+            self._reap(worker, 15.0)
             return
         log.warning("worker %d started again", ended.index)
         self._start_reader(worker)
@@ -295,20 +299,20 @@ class WorkerPool:
         with self._route_lock:
             self._closing = True
             workers = list(self.workers)
+        for worker in workers:  # all asked first, so that they stop side by side
+            self._ask_to_stop(worker, timeout)
         for worker in workers:
-            if worker.alive:
-                with contextlib.suppress(Exception):
-                    worker.call("stop", timeout=timeout)
-            worker.alive = False
-        for worker in workers:
-            self._stop(worker, timeout)
+            self._reap(worker, timeout)
 
     @staticmethod
-    def _stop(worker: Worker, timeout: float) -> None:
+    def _ask_to_stop(worker: Worker, timeout: float) -> None:
         if worker.alive:
             with contextlib.suppress(Exception):
                 worker.call("stop", timeout=timeout)
             worker.alive = False
+
+    @staticmethod
+    def _reap(worker: Worker, timeout: float) -> None:
         try:
             worker.process.wait(timeout)
         except subprocess.TimeoutExpired:
