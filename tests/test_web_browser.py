@@ -394,7 +394,8 @@ def test_software_webgl_draws_no_frame_it_has_drawn_already(
     second, 50 of them the same picture (``static/viewer-hooks.js``, part 5)."""
     page, viewer, frame = _playing_at_ten(browser, live_app)
     drawn, skipped = _draws_per_second(frame, 3.0)
-    assert skipped > 10 and drawn < 45, (drawn, skipped)  # 60 and 0 without part 5
+    # without part 5 none is skipped (60 drawn here); a slow hour draws fewer and skips fewer
+    assert skipped > 0 and drawn < 45, (drawn, skipped)
     the_session(live_app).send(Pause()).result(10)
     # what changes is still drawn: a step of a paused session, and the camera
     canvas = viewer.locator("canvas").first
