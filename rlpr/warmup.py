@@ -3,21 +3,28 @@
 numba compiles a kernel at its first call and keeps it in its cache (``cache=True``, next to
 the sources). On a new machine the first call of the live learner's kernels took 19-26 s, and
 a training's first 12 s more: a server's first tab showed no scene for that long, and its first
-training sat at 0 %. :func:`compile_kernels` makes those first calls up front (``rlpr-lab
-serve`` does, before it serves) and says so when it takes a while; where the kernels are
-cached it only loads them, in 0.6-0.7 s.
+training sat at 0 %, and ``rlpr-lab evaluate`` printed nothing for 25 s. :func:`compile_kernels`
+makes those first calls up front and says so when it takes a while: ``rlpr-lab serve`` before
+it serves, and ``train``, ``reproduce``, ``demo build`` and ``evaluate`` before their runs,
+each for the parts it runs (:data:`Part`). Where the kernels are cached it only loads them,
+in 0.6-0.7 s.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Literal
+
+Part = Literal["live", "training", "evaluation"]
 
 NOTICE_AFTER = 3.0
 """Seconds after which the kernels count as not cached (loading them took 0.6-0.7 s here;
-compiling them, 21 s)."""
+compiling them from nothing, 25-35 s: 25 s for the evaluation alone, 34 s for the
+training alone, 32-35 s for two parts, the second in a second process)."""
 
 
 def warm_live() -> None:
@@ -45,18 +52,37 @@ def warm_training() -> None:
     run_training(new_state(config, load_world("office")))
 
 
-def compile_kernels(report: Callable[[str], None]) -> float:
-    """Compile (or load) the live and the training kernels; returns the seconds it took.
-    When that takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening,
-    and the training's kernels are compiled in a second process meanwhile (compiling is
-    single-threaded)."""
+def warm_evaluation() -> None:
+    """The kernel of greedy evaluation runs (``rlpr.evaluation.evaluate``: ``rlpr-lab
+    evaluate``, the reproduction's wander runs, the demo policies' checks)."""
+    from rlpr.evaluation import EvalConfig, LoadedPolicy, evaluate
+    from rlpr.qtable import new_table
+    from sim.config import SimConfig
+    from sim.loading import load_world
+
+    sim = SimConfig()
+    table = new_table(sim.num_rays + 1, sim.num_actions, 1, rows=16)
+    evaluate(LoadedPolicy(table, False, "eq1", "tabular"), load_world("office"), sim,
+             EvalConfig(runs=1, steps=5))
+
+
+def _warm(parts: Sequence[Part]) -> None:
+    module = sys.modules[__name__]
+    for part in parts:
+        getattr(module, f"warm_{part}")()
+
+
+def compile_kernels(report: Callable[[str], None],
+                    parts: Sequence[Part] = ("live", "training")) -> float:
+    """Compile (or load) the kernels of ``parts``; returns the seconds it took. When that
+    takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening, and the
+    later parts are compiled in a second process meanwhile (compiling is single-threaded)."""
     start = time.perf_counter()
     failed: list[BaseException] = []
 
     def warm() -> None:
         try:
-            warm_live()
-            warm_training()
+            _warm(parts)
         except BaseException as error:  # re-raised in the caller's thread
             failed.append(error)
 
@@ -67,11 +93,14 @@ def compile_kernels(report: Callable[[str], None]) -> float:
     if slow:
         report("compiling the simulator's and the learner's kernels for this machine; "
                "once, then they are cached (about half a minute) ...")
-        helper = multiprocessing.get_context("spawn").Process(
-            target=warm_training, name="compile-training-kernels", daemon=True)
-        helper.start()
+        helper = None
+        if len(parts) > 1:
+            helper = multiprocessing.get_context("spawn").Process(
+                target=_warm, args=(tuple(parts[1:]),), name="compile-kernels", daemon=True)
+            helper.start()
         thread.join()
-        helper.join()
+        if helper is not None:
+            helper.join()
     if failed:
         raise failed[0]
     seconds = time.perf_counter() - start

@@ -35,3 +35,22 @@ def test_a_failing_warm_up_is_raised_in_the_caller(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(warmup, "warm_live", broken)
     with pytest.raises(RuntimeError, match="no world"):
         warmup.compile_kernels(lambda line: None)
+
+
+def test_the_evaluation_warm_up_compiles_what_evaluating_a_real_policy_runs() -> None:
+    """Each policy kind the demos ship (tabular and GRLPR, both variants, a psi_r-only
+    transfer) runs the kernel the warm-up compiled: no second compile on its first run."""
+    from pathlib import Path
+
+    from rlpr.evaluation import EvalConfig, evaluate, evaluation_episodes, load_any_policy
+    from sim.config import SimConfig
+    from sim.loading import load_world
+
+    warmup.compile_kernels(lambda line: None, ("evaluation",))
+    compiled = list(evaluation_episodes.signatures)
+    demos = sorted((Path(__file__).parents[1] / "demos").glob("*.npz"))
+    assert len(demos) >= 2
+    for path in demos:
+        policy = load_any_policy(path)
+        evaluate(policy, load_world("office"), SimConfig(rho=5.0), EvalConfig(runs=1, steps=5))
+    assert list(evaluation_episodes.signatures) == compiled, [p.name for p in demos]

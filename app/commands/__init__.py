@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rlpr.warmup import Part
 
 
-def compile_first(quiet: bool = False) -> None:
-    """Compile the kernels before a long run (:func:`rlpr.warmup.compile_kernels`), so that
-    a new machine's first run says it is compiling instead of sitting at 0 % (cached: 0.7 s)."""
+def compile_first(parts: Sequence[Part], quiet: bool = False) -> None:
+    """Compile the kernels of ``parts`` before a long run (:func:`rlpr.warmup.compile_kernels`),
+    so that a new machine's first run says it is compiling instead of sitting silent or at 0 %
+    (cached: under a second)."""
     from rlpr.warmup import compile_kernels
 
     def say(line: str) -> None:
         if not quiet:
             print(f"rlpr-lab: {line}", file=sys.stderr, flush=True)
 
-    compile_kernels(say)
+    compile_kernels(say, parts)

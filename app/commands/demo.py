@@ -57,7 +57,7 @@ def run_build(args: argparse.Namespace) -> int:
             raise UserError(f"--only: no demo policy {unknown[0]!r} (known: "
                             f"{', '.join(sorted(known))})")
         specs = tuple(s for s in SPECS if s.name in args.only)
-    compile_first()
+    compile_first(("training", "evaluation"))
     start = time.monotonic()
 
     def progress(message: str) -> None:

@@ -9,6 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from app.commands import compile_first
 from app.commands.readings import add_reading_argument, reading_arg
 from app.commands.train import add_world_and_noise_arguments, load_world_arg, sim_config_from_args
 from app.errors import UserError, first_line
@@ -116,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as error:
         raise UserError(first_line(error)) from None
     sim = _sim_config(args, meta, policy.table.values.shape[1])
+    compile_first(("evaluation",))
     try:
         evaluation = evaluate(policy, world, sim, config, near_depth_of(meta))
     except ValueError as error:

@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         return _dry_run(jobs, out, args.workers)
     out.mkdir(parents=True, exist_ok=True)
     command = "rlpr-lab reproduce " + " ".join(shlex.quote(a) for a in _argv(args))
-    compile_first(args.quiet)  # once here, not in every worker process at once
+    compile_first(("training", "evaluation"), args.quiet)  # once here, not in every worker
     start = time.perf_counter()
     try:
         with open_executor(args.workers, args.dask) as executor:
@@ -163,7 +163,7 @@ def _calibration(args: argparse.Namespace) -> int:
         return _dry_run(rung_jobs(screen_design(scale.design), scale.rungs[0], scale), out,
                         args.workers)
     out.mkdir(parents=True, exist_ok=True)
-    compile_first(args.quiet)  # once here, not in every worker process at once
+    compile_first(("training", "evaluation"), args.quiet)  # once here, not in every worker
     start = time.perf_counter()
     try:
         with open_executor(args.workers, args.dask) as executor:

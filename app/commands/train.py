@@ -232,7 +232,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--checkpoint-every: expected 0 (none) or a number of episodes, got "
                         f"{every}")
     state = _prepared_state(args, world, config, out)
-    compile_first(args.quiet)
+    compile_first(("training",), args.quiet)
     progress = _progress(args, config.episodes, state.episodes_done)
     done = [state.episodes_done]  # episodes at the last block seen
 
