@@ -155,6 +155,8 @@ function attach() {
   // the same function is added once per target; the first (blank) document of the frame
   // may share its window with the viewer's, but not its document
   for (const type of ["keydown", "keyup"]) win.addEventListener(type, onKey, true);
+  win.addEventListener("keydown", closeMenusOnEscape, true);
+  win.addEventListener("pointerdown", () => closeMenus(), true);
   if (doc.__rlprChips) return;
   doc.__rlprChips = true;
   watchChips(doc);
@@ -220,13 +222,43 @@ async function buildMenus() {
   const lesson = teaching.lessons.find((l) => l.name === params.get("lesson"));
   if (demo) pressWhenReady(demo.label);
   else if (lesson) pressWhenReady(lesson.label);
+  const unknown = [["demo", params.get("demo"), !demo, teaching.demos.map((d) => d.slug)],
+                   ["lesson", params.get("lesson"), !lesson,
+                    teaching.lessons.map((l) => l.name)]]
+    .find(([, asked, missing]) => asked !== null && missing);
+  if (unknown) {
+    const [kind, asked, , known] = unknown;
+    showNote(`no ${kind} "${asked}" on this server (known: ${known.join(", ")})`);
+  }
 }
 
-// a click outside an open menu closes it
-document.addEventListener("click", (event) => {
+// a line under the header that says what the page could not do; closed with its button
+function showNote(text) {
+  const note = document.createElement("p");
+  note.className = "note";
+  note.setAttribute("role", "status");
+  note.textContent = text;
+  const close = document.createElement("button");
+  close.type = "button";
+  close.textContent = "×";
+  close.title = "close";
+  close.addEventListener("click", () => note.remove());
+  note.appendChild(close);
+  document.querySelector("header").after(note);
+}
+
+// An open menu closes on a click outside it (in the header, or in the viewer: a click there
+// does not reach this document, but it takes the focus from this window), and on Escape.
+function closeMenus(except = null) {
   for (const menu of document.querySelectorAll(".menu")) {
-    if (menu.open && !menu.contains(event.target)) menu.open = false;
+    if (menu.open && !(except && menu.contains(except))) menu.open = false;
   }
-});
+}
+document.addEventListener("click", (event) => closeMenus(event.target));
+window.addEventListener("blur", () => closeMenus());
+function closeMenusOnEscape(event) {
+  if (event.key === "Escape") closeMenus();
+}
+window.addEventListener("keydown", closeMenusOnEscape, true);
 buildMenus();
 window.rlprLab = { press: (label) => pressWhenReady(label) };

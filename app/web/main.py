@@ -185,6 +185,7 @@ def create_app(settings: WebSettings) -> FastAPI:
         version="0.1.0",
         lifespan=lifespan,
         separate_input_output_schemas=False,  # one "World" schema for bodies and answers
+        docs_url=None,  # our /docs below: FastAPI's is a blank page without internet
     )
     def worlds_changed() -> None:  # a REST write: every open panel's world lists follow
         context = getattr(app.state, "context", None)
@@ -208,6 +209,11 @@ def create_app(settings: WebSettings) -> FastAPI:
     @app.get("/", include_in_schema=False)
     def landing_page(request: Request) -> Response:
         return access.page(request) or FileResponse(Path(STATIC_DIR) / "index.html")
+
+    @app.get("/docs", include_in_schema=False)
+    def api_page() -> Response:
+        """Swagger UI from its CDN, or without internet an index of /openapi.json."""
+        return FileResponse(Path(STATIC_DIR) / "api.html")
 
     return app
 

@@ -34,6 +34,7 @@ from app.web.worlds import REPO_ROOT
 
 VISER_BUILD_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
 VIEWER_HOOKS = REPO_ROOT / "static" / "viewer-hooks.js"
+VIEWER_CSS = REPO_ROOT / "static" / "viewer.css"
 _MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # what viser's own server accepts
 
 
@@ -55,19 +56,22 @@ class _Page:
 @cache
 def _viewer_index() -> _Page:
     """viser's client page (~800 kB: all its JavaScript inline) with
-    ``static/viewer-hooks.js`` inlined before viser's script, gzipped once, not per tab."""
+    ``static/viewer-hooks.js`` and ``static/viewer.css`` inlined before viser's script,
+    gzipped once, not per tab."""
     raw = with_viewer_hooks((VISER_BUILD_DIR / "index.html").read_bytes(),
-                            VIEWER_HOOKS.read_bytes())
+                            VIEWER_HOOKS.read_bytes(), VIEWER_CSS.read_bytes())
     etag = f'"viser-{viser.__version__}-{hashlib.sha256(raw).hexdigest()[:16]}"'
     return _Page(raw, gzip.compress(raw, 6), etag)
 
 
-def with_viewer_hooks(page: bytes, hooks: bytes) -> bytes:
-    """``page`` with the script ``hooks`` as the first element of its ``<head>``."""
+def with_viewer_hooks(page: bytes, hooks: bytes, css: bytes = b"") -> bytes:
+    """``page`` with the script ``hooks``, then the style sheet ``css``, as the first elements
+    of its ``<head>``."""
     head = b"<head>"
     if head not in page:
         raise ValueError("viser's client page has no <head>: cannot add the viewer hooks")
-    return page.replace(head, head + b"<script>" + hooks + b"</script>", 1)
+    style = b"<style>" + css + b"</style>" if css else b""
+    return page.replace(head, head + b"<script>" + hooks + b"</script>" + style, 1)
 
 
 def viewer_page_response(request: Request) -> Response:
