@@ -25,6 +25,12 @@ from sim.config import SimConfig
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
 MAX_POLICY_BYTES = 256 * 1024 * 1024
+MAX_POLICY_ARRAYS_BYTES = 256 * 1024 * 1024
+"""The most a policy file's arrays may hold, unpacked (the largest policy trained here is a
+few MB): a small file whose arrays unpack, or claim to unpack, to more is refused before
+numpy allocates them."""
+MAX_META_DEPTH = 32
+"""The deepest a policy's meta JSON may nest (as for world files)."""
 
 
 @dataclass
@@ -125,6 +131,71 @@ def save_policy(path: Path, table: QTable, meta: dict[str, Any]) -> None:
     atomic_write_bytes(Path(path), policy_bytes(table, meta))
 
 
+def check_arrays(path: Path, source: str) -> None:
+    """Refuse, before numpy loads anything, an npz whose arrays would not fit the limits:
+    more than :data:`MAX_POLICY_ARRAYS_BYTES` unpacked, a header that claims a larger array
+    than its member holds (numpy allocates what the header says: 1 TiB for a 480 kB file), or
+    an array of Python objects (pickles, never loaded). ValueError names the array."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = archive.infolist()
+            total = sum(member.file_size for member in members)
+            if total > MAX_POLICY_ARRAYS_BYTES:
+                raise ValueError(f"{source}: its arrays unpack to {total} bytes; at most "
+                                 f"{MAX_POLICY_ARRAYS_BYTES}")
+            for member in members:
+                if member.filename.endswith(".npy"):
+                    with archive.open(member) as stream:
+                        _check_header(stream, member, source)
+    except (zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError,
+            RuntimeError) as error:  # RuntimeError: an encrypted member
+        raise ValueError(f"{source}: not a readable npz archive ({error})") from None
+
+
+def _check_header(stream: Any, member: zipfile.ZipInfo, source: str) -> None:
+    name = member.filename.removesuffix(".npy")
+    readers = {(1, 0): np.lib.format.read_array_header_1_0,
+               (2, 0): np.lib.format.read_array_header_2_0}
+    try:
+        version = np.lib.format.read_magic(stream)
+        if version not in readers:
+            raise ValueError(f"expected .npy version 1.0 or 2.0, found {version}")
+        shape, _, dtype = readers[version](stream)
+    except (ValueError, EOFError, SyntaxError, TypeError) as error:
+        raise ValueError(f"{source}: array {name!r}: not a readable .npy header "
+                         f"({error})") from None
+    if dtype.hasobject:
+        raise ValueError(f"{source}: array {name!r}: holds Python objects (pickled data), "
+                         "which rlpr-lab never loads")
+    claimed = math.prod(shape) * dtype.itemsize
+    if claimed > member.file_size:
+        raise ValueError(f"{source}: array {name!r}: its header claims shape {shape} "
+                         f"({claimed} bytes), but the file holds {member.file_size} bytes")
+
+
+def parse_meta_json(text: str, source: str) -> Any:
+    """The meta string's JSON; ValueError naming the file when it is not JSON or nests
+    deeper than :data:`MAX_META_DEPTH` (Python's parser ends in a RecursionError)."""
+    depth = 0
+    for char in text:  # brackets inside strings count too: a bound, not a parser
+        if char in "[{":
+            depth += 1
+            if depth > MAX_META_DEPTH:
+                raise ValueError(f"{source}: meta: expected JSON nested at most "
+                                 f"{MAX_META_DEPTH} levels deep")
+        elif char in "]}":
+            depth -= 1
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError, ValueError) as error:
+        raise ValueError(f"{source}: meta: expected a JSON object, found text that is not "
+                         f"JSON ({_first_line(error)})") from None
+
+
+def _first_line(error: BaseException) -> str:
+    return str(error).splitlines()[0] if str(error) else type(error).__name__
+
+
 def _array(data: Any, key: str, source: str) -> np.ndarray:
     if key not in data.files:
         raise ValueError(f"{source}: missing array {key!r}; is this an rlpr-lab policy file?")
@@ -144,12 +215,13 @@ def load_policy(path: Path) -> Policy:
         raise ValueError(f"{source}: larger than {MAX_POLICY_BYTES // 2**20} MiB")
     if not zipfile.is_zipfile(path):  # np.load would try a .npy array or pickle instead
         raise ValueError(f"{source}: not a readable policy file (not an npz archive)")
+    check_arrays(path, source)
     try:
         with np.load(path, allow_pickle=False) as data:
             fmt = str(_array(data, "format", source))
             if fmt != POLICY_FORMAT:
                 raise ValueError(f"{source}: format: expected {POLICY_FORMAT!r}, found {fmt!r}")
-            meta = json.loads(str(_array(data, "meta", source)))
+            meta = parse_meta_json(str(_array(data, "meta", source)), source)
             landmarks = _array(data, "obs_landmarks", source)
             codes = _array(data, "obs_rlpr", source)
             q = _array(data, "q", source)

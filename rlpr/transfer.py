@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rlpr.policy import check_meta
+from rlpr.policy import check_arrays, check_meta, parse_meta_json
 from sim.atomic import atomic_write
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
@@ -306,6 +306,11 @@ def load_transferred(path: str | os.PathLike[str]) -> tuple[TransferredPolicy, d
 
 
 def _read_npz(path: str | os.PathLike[str], where: str) -> dict[str, NDArray[Any]]:
+    if Path(path).is_file():
+        if not zipfile.is_zipfile(path):  # np.load would try a .npy array or a pickle
+            raise ValueError(f"{where}: expected an npz policy file (a zip archive), found "
+                             "other bytes")
+        check_arrays(Path(path), where)
     try:
         data = np.load(path, allow_pickle=False)
     except FileNotFoundError:
@@ -334,12 +339,7 @@ def _scalar_string(value: NDArray[Any], where: str, key: str) -> str:
 
 
 def _parse_meta(text: str, where: str) -> dict[str, Any]:
-    try:
-        meta = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(
-            f"{where}: key 'meta': expected a JSON object, got invalid JSON ({error})"
-        ) from None
+    meta = parse_meta_json(text, where)
     if not isinstance(meta, dict):
         raise ValueError(f"{where}: key 'meta': expected a JSON object, got {type(meta).__name__}")
     check_meta(meta, where)

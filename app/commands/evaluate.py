@@ -78,8 +78,10 @@ def _sim_config(args: argparse.Namespace, meta: dict[str, Any], num_actions: int
                                          "prolongation": noise.prolongation,
                                          "escape_actions": num_actions == 5})
     except ValidationError as error:
-        raise UserError(f"{args.policy}: meta 'train_config.sim' is not a valid simulator "
-                        f"configuration ({first_line(error)})") from None
+        problem = error.errors()[0]
+        field = ".".join(str(part) for part in problem["loc"])
+        raise UserError(f"{args.policy}: meta.train_config.sim.{field}: {problem['msg']} "
+                        f"(found {problem.get('input')!r:.60})") from None
 
 
 def _reading_of(sim: Any, meta: dict[str, Any]) -> str | None:

@@ -12,7 +12,7 @@ from pydantic import ValidationError
 
 from app.commands import compile_first
 from app.commands.readings import add_reading_argument, reading_arg
-from app.errors import UserError
+from app.errors import UserError, first_line
 
 
 def register(subparsers: Any) -> None:
@@ -121,10 +121,15 @@ def _apply_init(state: Any, path: Path, resumed: bool) -> None:
     from rlpr.training import initialise_from_transfer
     from rlpr.transfer import load_transferred
 
+    if not path.is_file():
+        raise UserError(f"--init-from: {path}: " + ("a folder, not a policy file" if path.is_dir()
+                                                   else "no such policy file"))
     try:
         transferred, _ = load_transferred(path)
     except (ValueError, OSError) as error:
-        raise UserError(str(error)) from None
+        hint = ("; --init-from takes a transferred policy ('rlpr-lab transfer' writes one)"
+                if "missing key 'q_rlpr'" in str(error) else "")
+        raise UserError(f"--init-from: {first_line(error)}{hint}") from None
     try:
         initialise_from_transfer(state, transferred.q, resumed=resumed, source=str(path))
     except ValueError as error:

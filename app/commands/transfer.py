@@ -32,6 +32,8 @@ def register(subparsers: Any) -> None:
     add_reading_argument(p, "the reading the transferred policy is to drive under (recorded "
                          "in its file: 'rlpr-lab evaluate' simulates with it; default: the "
                          "source policy's own)")
+    p.add_argument("--force", action="store_true",
+                   help="replace DIR/policy.npz when it exists (never the policy transferred)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.set_defaults(run=run)
 
@@ -52,6 +54,24 @@ def _load_source(path: Path) -> Any:
     return Policy(loaded.table, {**meta, "variant": loaded.variant})
 
 
+def _refuse_to_replace(target: Path, source: Path, *, force: bool) -> None:
+    """A policy already at ``target`` is kept unless ``--force``; the policy being
+    transferred, never (it would be lost: the new file holds only the psi_r part)."""
+    if target.is_dir():
+        raise UserError(f"--out: {target} is a folder; transfer into another folder")
+    if not target.exists():
+        return
+    try:
+        same = target.samefile(source)
+    except OSError:
+        same = False
+    if same:
+        raise UserError(f"--out: {target} is the policy being transferred and would be "
+                        "replaced by its psi_r part: transfer into another folder")
+    if not force:
+        raise UserError(f"--out: {target} exists already; --force replaces it")
+
+
 def run(args: argparse.Namespace) -> int:
     from rlpr.transfer import policy_confidence, save_transferred, vote_transfer, weighted_transfer
 
@@ -61,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
     if (out / "config.json").is_file():  # its policy.npz is the learned one: never replaced
         raise UserError(f"--out: {out} is a training run's folder (it has config.json); its "
                         "policy.npz would be replaced: transfer into another folder")
+    _refuse_to_replace(out / "policy.npz", args.policy, force=args.force)
     source = _load_source(args.policy)
     _, codes, _ = source.rows()
     transfer = vote_transfer if args.method == "vote" else weighted_transfer

@@ -115,6 +115,8 @@ def parse_lesson(data: bytes, source: str) -> Lesson:
         raise LessonError([f"{source}: expected UTF-8 text, found byte {error.start}"]) from None
     except tomllib.TOMLDecodeError as error:
         raise LessonError([f"{source}: not valid TOML ({error})"]) from None
+    except RecursionError:  # arrays or tables nested thousands deep
+        raise LessonError([f"{source}: not valid TOML for a lesson (nested too deep)"]) from None
     try:
         return Lesson.model_validate(tree)
     except ValidationError as error:
@@ -153,7 +155,8 @@ def check_references(lesson: Lesson, source: str, worlds: Iterable[str],
 def load_lesson(path: Path, worlds: Iterable[str], policies: Iterable[str]) -> Lesson:
     source = path.name if path.parent == LESSONS_DIR else str(path)
     try:
-        data = path.read_bytes()
+        with path.open("rb") as stream:  # at most one byte past the limit: /dev/zero ends
+            data = stream.read(MAX_LESSON_BYTES + 1)
     except OSError as error:
         raise LessonError([f"{source}: cannot read it ({error.strerror})"]) from None
     lesson = parse_lesson(data, source)

@@ -1,0 +1,133 @@
+"""Hand-made and hostile files given to the CLI (findings of a review): each is one line
+naming what is wrong, exit 2, never a traceback, a machine-sized allocation, or a policy
+lost to a command that writes."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.cli import main
+
+DEMO = Path(__file__).resolve().parents[1] / "demos" / "office-grlpr.npz"
+
+
+def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _npy(header_shape: tuple[int, ...], data: bytes, descr: str = "<f8") -> bytes:
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buffer, {"descr": descr, "fortran_order": False, "shape": header_shape})
+    return buffer.getvalue() + data
+
+
+def _with_member(tmp_path: Path, name: str, content: bytes, source: Path = DEMO) -> Path:
+    """``source`` with its member ``name`` replaced by ``content``."""
+    path = tmp_path / f"{name.removesuffix('.npy')}-edited.npz"
+    with zipfile.ZipFile(source) as old, zipfile.ZipFile(path, "w") as new:
+        for member in old.infolist():
+            new.writestr(member.filename,
+                         content if member.filename == name else old.read(member.filename))
+    return path
+
+
+def _one_error_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rlpr-lab: error: "), err[-2000:]
+    return lines[0]
+
+
+def test_a_header_claiming_a_huge_array_is_refused_before_numpy_allocates_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bomb = _with_member(tmp_path, "q.npy", _npy((10**11, 3), b"\0" * 24))
+    assert bomb.stat().st_size < 2_000_000
+    for argv in (["evaluate", "--policy", str(bomb), "--runs", "1"],
+                 ["transfer", "--policy", str(bomb), "--out", str(tmp_path / "t")]):
+        code, _, err = run_cli(capsys, *argv)
+        line = _one_error_line(err)
+        assert code == 2 and "array 'q'" in line and "header claims shape" in line, line
+
+
+def test_an_object_array_is_named_as_pickled_data_and_never_loaded(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    edited = _with_member(tmp_path, "meta.npy", _npy((1,), b"\x80\x04N.", descr="|O"))
+    code, _, err = run_cli(capsys, "evaluate", "--policy", str(edited), "--runs", "1")
+    line = _one_error_line(err)
+    assert code == 2 and "array 'meta'" in line and "never loads" in line, line
+
+
+def test_a_meta_nested_past_any_sense_is_one_line_not_a_recursion_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = "[" * 100_000 + "]" * 100_000
+    deep = np.array(text)
+    buffer = io.BytesIO()
+    np.lib.format.write_array(buffer, deep)
+    edited = _with_member(tmp_path, "meta.npy", buffer.getvalue())
+    code, _, err = run_cli(capsys, "evaluate", "--policy", str(edited), "--runs", "1")
+    line = _one_error_line(err)
+    assert code == 2 and "meta: expected JSON nested at most" in line, line
+
+
+def test_a_file_that_is_not_an_archive_is_never_offered_to_pickle(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = tmp_path / "notes.npz"
+    text.write_text("hello, this is not a policy\n")
+    code, _, err = run_cli(capsys, "train", "--episodes", "20", "--out", str(tmp_path / "run"),
+                           "--init-from", str(text), "--quiet")
+    line = _one_error_line(err)
+    assert code == 2 and "--init-from" in line and "zip archive" in line, line
+    assert "pickle" not in line and "allow_pickle" not in line
+    code, _, err = run_cli(capsys, "train", "--episodes", "20", "--out", str(tmp_path / "run2"),
+                           "--init-from", str(DEMO), "--quiet")
+    line = _one_error_line(err)
+    assert code == 2 and "'rlpr-lab transfer' writes one" in line, line
+
+
+def test_transfer_never_replaces_the_policy_it_transfers_and_keeps_others_without_force(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "keep"
+    folder.mkdir()
+    source = folder / "policy.npz"
+    source.write_bytes(DEMO.read_bytes())
+    digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    for extra in ([], ["--force"]):
+        code, _, err = run_cli(capsys, "transfer", "--policy", str(source), "--out",
+                               str(folder), *extra)
+        line = _one_error_line(err)
+        assert code == 2 and "is the policy being transferred" in line, line
+    assert hashlib.sha256(source.read_bytes()).hexdigest() == digest
+
+    out = tmp_path / "t"
+    assert run_cli(capsys, "transfer", "--policy", str(source), "--out", str(out))[0] == 0
+    first = (out / "policy.npz").read_bytes()
+    code, _, err = run_cli(capsys, "transfer", "--policy", str(source), "--out", str(out),
+                           "--method", "weighted")
+    assert code == 2 and "exists already; --force replaces it" in _one_error_line(err)
+    assert (out / "policy.npz").read_bytes() == first
+    code, _, _ = run_cli(capsys, "transfer", "--policy", str(source), "--out", str(out),
+                         "--method", "weighted", "--force")
+    assert code == 0 and (out / "policy.npz").read_bytes() != first
+
+
+def test_a_lesson_nested_thousands_deep_or_endless_is_one_problem(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    code, out, err = run_cli(capsys, "lesson", "check", str(deep))
+    assert code == 2 and "nested too deep" in out + err, (out, err)
+    code, out, err = run_cli(capsys, "lesson", "check", "/dev/zero")  # would read forever
+    assert code == 2 and "larger than 256 KiB" in out + err, (out, err)
+    data = tmp_path / "data"
+    (data / "lessons").mkdir(parents=True)
+    (data / "lessons" / "deep.toml").write_text(deep.read_text())
+    code, out, err = run_cli(capsys, "lesson", "list", "--data-dir", str(data))
+    assert code == 0 and "not loaded:" in out + err and "nested too deep" in out + err
