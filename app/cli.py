@@ -49,7 +49,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(run(args) or 0)
+        code = int(run(args) or 0)
+        sys.stdout.flush()  # here, not at exit: a full disk is then a message, too
+        return code
     except UserError as error:
         print(f"rlpr-lab: error: {error}", file=sys.stderr)
         return 2
@@ -59,6 +61,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # `rlpr-lab world list | head`
         sys.stderr.close()
         return 0
+    except OSError as error:  # the file system's refusal no command foresaw: a full disk, say
+        print(f"rlpr-lab: error: {_os_error(error)}", file=sys.stderr)
+        return 2
+
+
+def _os_error(error: OSError) -> str:
+    where = error.filename2 if error.filename2 is not None else error.filename
+    what = error.strerror or str(error)
+    return f"{where}: {what}" if where is not None else f"cannot write the output: {what}"
 
 
 if __name__ == "__main__":

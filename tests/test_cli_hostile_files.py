@@ -131,3 +131,24 @@ def test_a_lesson_nested_thousands_deep_or_endless_is_one_problem(
     (data / "lessons" / "deep.toml").write_text(deep.read_text())
     code, out, err = run_cli(capsys, "lesson", "list", "--data-dir", str(data))
     assert code == 0 and "not loaded:" in out + err and "nested too deep" in out + err
+
+
+def test_a_full_disk_and_an_out_folder_that_cannot_be_made_are_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    class Full(io.StringIO):
+        def flush(self) -> None:
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sys, "stdout", Full())
+    code = main(["readings"])
+    monkeypatch.undo()
+    _, err = capsys.readouterr()
+    assert code == 2 and _one_error_line(err).endswith("No space left on device"), err
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    code, _, err = run_cli(capsys, "reproduce", "eq5-office", "--quick", "--seeds", "1",
+                           "--workers", "1", "--out", str(blocker / "sub"))
+    assert code == 2 and "--out: cannot make the folder" in _one_error_line(err)

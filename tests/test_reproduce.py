@@ -168,7 +168,8 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
 
 @pytest.mark.parametrize("argv, message", [
     (["--seeds", "0"], "--seeds: expected a number from 1 to 1000, got 0"),
-    (["--workers", "0"], "--workers: expected a positive number"),
+    (["--workers", "0"], "--workers: expected 1 to"),
+    (["--workers", "100000"], "(--dask for more machines), got 100000"),
     (["--workers", "2", "--dask", "tcp://127.0.0.1:1"], "exclude each other"),
     (["--dask", "localhost"], "--dask: expected a scheduler address"),
 ])

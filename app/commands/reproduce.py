@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import time
@@ -10,8 +11,13 @@ from pathlib import Path
 from typing import Any
 
 from app.commands import compile_first
+from app.commands.train import make_out_dir
 from app.errors import UserError
 from rlpr.readings import DEFAULT_READING, get_reading, reading_names
+
+MAX_WORKERS = 4 * (os.cpu_count() or 1)
+"""The most --workers processes: each job is one core's work, so more than a few per core
+only costs memory (a process per job, 346 for `all`, was accepted)."""
 
 CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office", "conf",
            "transfer-init", "all", "calibration")
@@ -56,8 +62,9 @@ def register(subparsers: Any) -> None:
 def _check(args: argparse.Namespace) -> None:
     if args.seeds is not None and not 1 <= args.seeds <= 1000:
         raise UserError(f"--seeds: expected a number from 1 to 1000, got {args.seeds}")
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers: expected a positive number, got {args.workers}")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise UserError(f"--workers: expected 1 to {MAX_WORKERS} processes on this machine "
+                        f"(--dask for more machines), got {args.workers}")
     if args.workers is not None and args.dask:
         raise UserError("--workers and --dask exclude each other (Dask has its own workers)")
     if args.dask and "://" not in args.dask:
@@ -103,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if args.dry_run:
         return _dry_run(jobs, out, args.workers)
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     command = "rlpr-lab reproduce " + " ".join(shlex.quote(a) for a in _argv(args))
     compile_first(("training", "evaluation"), args.quiet)  # once here, not in every worker
     start = time.perf_counter()
@@ -133,8 +140,6 @@ def _argv(args: argparse.Namespace) -> list[str]:
 
 
 def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
-    import os
-
     from rlpr.experiments import read_done
 
     todo = [j for j in jobs if read_done(out, j.kind, j.key) is None]
@@ -162,7 +167,7 @@ def _calibration(args: argparse.Namespace) -> int:
     if args.dry_run:  # the screen's jobs; later rungs depend on its results
         return _dry_run(rung_jobs(screen_design(scale.design), scale.rungs[0], scale), out,
                         args.workers)
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     compile_first(("training", "evaluation"), args.quiet)  # once here, not in every worker
     start = time.perf_counter()
     try:
