@@ -254,10 +254,15 @@ class Storage:
 
     def read_world(self, name: str) -> World:
         entry = self.find_world(name)
+        if entry.origin == "user":
+            _refuse_a_link(entry.path, f"world {name!r}", "worlds")
         try:
             return load_world(entry.path)
         except WorldError as error:
-            raise BrokenFile(f"world {name!r}: the stored file no longer loads: {error}",
+            where = _in_data_folder(entry.path, "worlds") if entry.origin == "user" else \
+                entry.path.name
+            text = str(error).replace(str(entry.path), where)
+            raise BrokenFile(f"world {name!r}: the stored file no longer loads: {text}",
                              error.problems) from None
 
     def parse_world(self, data: bytes) -> World:
@@ -325,6 +330,12 @@ class Storage:
     def policy_entry(self, name: str) -> PolicyEntry:
         return self._policy_entry(self.find_policy(name))
 
+    def policy_to_read(self, name: str) -> Path:
+        """The policy's file, to be read or sent: a regular file, not a link."""
+        path = self.find_policy(name)
+        _refuse_a_link(path, f"policy {name!r}", "policies")
+        return path
+
     def _policy_entry(self, path: Path) -> PolicyEntry:
         """What ``path`` holds; loaded once per version of the file (inode, mtime, size: an
         atomic replace makes a new inode)."""
@@ -335,10 +346,12 @@ class Storage:
             _, kind, meta, problem = cached
         else:
             try:
+                _refuse_a_link(path, f"policy {path.stem!r}", "policies")
                 kind, meta = _load_policy_file(path)
                 problem = None
-            except InvalidContent as error:
-                kind, meta, problem = None, {}, str(error)
+            except (InvalidContent, BrokenFile) as error:
+                where = _in_data_folder(path, "policies")
+                kind, meta, problem = None, {}, str(error).replace(str(path), where)
             with self._lock:
                 self._policy_cache[path] = (version, kind, meta, problem)
         return PolicyEntry(path.stem, kind, stat.st_size, stat.st_mtime, dict(meta), problem)
@@ -428,6 +441,20 @@ def _named_files(folder: Path, suffix: str) -> list[Path]:
         p for p in folder.iterdir()
         if p.suffix == suffix and _is_name(p.stem) and p.stem not in RESERVED_NAMES and p.is_file()
     )
+
+
+def _in_data_folder(path: Path, folder: str) -> str:
+    """How a message names a file of the data folder: by its folder there, never by the
+    server's absolute path (a REST answer goes to any client)."""
+    return f"{folder}/{path.name}"
+
+
+def _refuse_a_link(path: Path, what: str, folder: str) -> None:
+    """The server reads only files that are in its data folder: a symbolic link there
+    (put by hand) could make a REST read send any file the server may read."""
+    if path.is_symlink():
+        raise BrokenFile(f"{what}: {_in_data_folder(path, folder)} is a symbolic link; the "
+                         "server reads only regular files in its data folder")
 
 
 def _unlink(path: Path, what: str) -> None:

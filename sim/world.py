@@ -12,11 +12,12 @@ from __future__ import annotations
 import json
 import math
 import sys
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 MAX_COORDINATE = 1000.0
 """Largest absolute coordinate, m."""
@@ -123,6 +124,11 @@ class Pose(BaseModel):
     )
 
 
+_BIDI_CONTROLS = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e"
+                           "\u2066\u2067\u2068\u2069")
+"""Characters that change the direction text is shown in."""
+
+
 class World(BaseModel):
     """A 2D office world for the robot (units: metres, radians)."""
 
@@ -160,6 +166,20 @@ class World(BaseModel):
         max_length=MAX_TEST_STARTS,
         description=f"Fixed start poses of the test runs (m, radians); 0 to {MAX_TEST_STARTS}.",
     )
+
+    @field_validator("description")
+    @classmethod
+    def _printable(cls, text: str) -> str:
+        """Prose: line breaks and tabs, but no other control character (a NUL, an escape
+        sequence) and no bidirectional override, which reverses how the text after it shows
+        in the panel and in a terminal."""
+        for char in text:
+            if char in "\n\t":
+                continue
+            if unicodedata.category(char) in ("Cc", "Cs") or char in _BIDI_CONTROLS:
+                raise ValueError(f"expected printable text, found the control character "
+                                 f"U+{ord(char):04X}")
+        return text
 
     @model_validator(mode="after")
     def _landmark_ids(self) -> World:

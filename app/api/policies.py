@@ -91,7 +91,7 @@ def list_policies(storage: StorageDep) -> list[PolicyInfo]:
             responses={200: {"content": _NPZ, "description": "the policy file"}})
 def download_policy(storage: StorageDep, name: CheckedName) -> FileResponse:
     """The policy file itself (``<name>.npz``)."""
-    path = storage.find_policy(name)
+    path = storage.policy_to_read(name)
     return FileResponse(path, media_type="application/octet-stream", filename=f"{name}.npz")
 
 
