@@ -65,6 +65,9 @@ def test_bad_commands_are_422(shared_client: TestClient) -> None:
     ('{"command": "step", "count": Infinity}', "count"),
     ('{"command": "step", "count": 1e999}', "count"),
     ('{"command": "step", "cout": 3}', "cout"),
+    ('{"command": "step", "count": "3"}', "count"),  # took 3 steps
+    ('{"command": "step", "count": true}', "count"),  # took 1 step
+    ('{"command": "speed", "steps_per_second": 1e-300}', "steps_per_second"),  # 0.1, silently
 ])
 def test_a_bad_number_or_a_misspelt_field_is_a_422_naming_it(
         shared_client: TestClient, body: str, field: str, caplog: pytest.LogCaptureFixture) -> None:
@@ -90,6 +93,20 @@ def test_a_body_that_does_not_parse_says_why(shared_client: TestClient) -> None:
     assert huge.status_code == 400 and "digits" in huge.json()["detail"]
     bytes_ = shared_client.post(url, content=b'{"command": "st\xffep"}', headers=headers)
     assert bytes_.status_code == 400 and "utf-8" in bytes_.json()["detail"]
+    cut = shared_client.post(url, content="{", headers=headers)  # was a 422 found "{}" at "[1]"
+    assert cut.status_code == 400, cut.text
+    answer = cut.json()
+    assert answer["detail"].startswith("body: expected JSON, found text that is not JSON (")
+    assert "property name" in answer["detail"] and answer["problems"][0]["location"] == "body"
+
+
+def test_what_was_sent_is_quoted_as_json_writes_it(shared_client: TestClient) -> None:
+    headers = {"X-Presenter-Token": TOKEN}
+    url = "/api/sessions/shared/commands"
+    fly = shared_client.post(url, json={"command": "fly"}, headers=headers).json()
+    assert fly["problems"][0]["found"] == '"fly"', fly
+    none = shared_client.post(url, json={"command": "step", "count": None}, headers=headers)
+    assert none.json()["problems"][0]["found"] == "null", none.text
 
 
 def test_a_non_ascii_presenter_token_is_refused_not_an_error(shared_client: TestClient) -> None:

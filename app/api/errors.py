@@ -7,6 +7,7 @@ no generated request reaches it.
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Sequence
 
@@ -92,9 +93,14 @@ def _cut(text: str, limit: int) -> str:
 
 
 def _found(value: object) -> str:
-    """What was sent, as text (never as JSON: a NaN there would make the answer itself
-    fail), cut to 80 characters."""
-    return _cut(repr(value), 80)
+    """What was sent, written as JSON writes it (null, true, "play"), cut to 80 characters.
+    The answer carries it as text: a NaN sent (Python's parser takes it) is the text NaN,
+    never a NaN in the answer's JSON, which would make the answer itself fail."""
+    try:
+        text = json.dumps(value, ensure_ascii=False, allow_nan=True, default=repr)
+    except (ValueError, TypeError, RecursionError):
+        text = repr(value)
+    return _cut(text, 80)
 
 
 async def _invalid_request(_request: Request, error: Exception) -> JSONResponse:
@@ -102,6 +108,14 @@ async def _invalid_request(_request: Request, error: Exception) -> JSONResponse:
     in ``detail``. FastAPI's own answer repeats the input as JSON, which fails for NaN and
     Infinity (Python's JSON parser takes them) and answered 500."""
     assert isinstance(error, RequestValidationError)
+    broken = next((item for item in error.errors() if item.get("type") == "json_invalid"), None)
+    if broken is not None:  # not JSON at all: a 400 saying why, as for the other routes
+        why = str((broken.get("ctx") or {}).get("error") or "not JSON").lower()
+        at = broken.get("loc", ())[-1:]
+        where = f" at character {at[0]}" if at and isinstance(at[0], int) else ""
+        problem = ProblemOut(location="body", expected="JSON", found=f"{why}{where}")
+        return error_response(400, f"body: expected JSON, found text that is not JSON "
+                              f"({why}{where})", [problem])
     problems = [ProblemOut(location=_location(item.get("loc", ())),
                            expected=str(item.get("msg", "a valid value")).removeprefix(
                                "Value error, "),

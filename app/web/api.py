@@ -55,13 +55,16 @@ class Health(BaseModel):
 class CommandRequest(BaseModel):
     """One command for a session, taking effect before its next step."""
 
-    model_config = ConfigDict(extra="forbid")  # a misspelt field is an error, not a default
+    # a misspelt field is an error, not a default; "3" or true for a count is an error, not 3
+    # or 1 (the worlds' and policies' routes take no such casts either)
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     command: Literal["play", "pause", "step", "reset", "speed", "reading"]
     count: int = Field(1, ge=1, le=10_000, description="Steps to take (command 'step').")
     steps_per_second: float | None = Field(
-        10.0, gt=0, le=1e6, allow_inf_nan=False,
-        description="Speed (command 'speed'); null = as fast as possible.")
+        10.0, ge=0.1, le=1e6, allow_inf_nan=False,
+        description="Speed (command 'speed'), 0.1 to 1,000,000 steps a second; null = as fast "
+        "as possible.")
     reading: str | None = Field(
         None, max_length=100, description="Command 'reading': simulate and learn under this "
         "named reading (GET /api/health lists them); a new, empty learner, world and noise "
