@@ -260,12 +260,29 @@ def _pydantic_problems(error: ValidationError) -> list[Problem]:
                 problems.append(Problem(joined, problem.expected, problem.found))
             continue
         kind = item["type"]
-        expected = _EXPECTED.get(kind) or _from_message(item["msg"])
+        expected = _EXPECTED.get(kind) or _expected_by_context(kind, item.get("ctx") or {}) \
+            or _from_message(item["msg"])
         found = "nothing" if kind == "missing" else _describe(item.get("input"))
         if kind == "extra_forbidden":
             found = f"unknown field {str(item['loc'][-1])[:40]!r}"
         problems.append(Problem(location or "file", expected, found))
     return problems
+
+
+NAME_RULE = ("1 to 64 characters: lower-case letters a-z, digits, '-' and '_', starting with "
+             "a letter or digit")
+
+
+def _expected_by_context(kind: str, ctx: dict[str, Any]) -> str | None:
+    """What pydantic's message says in validator wording ("List should have at least 1 item
+    after validation, not 0"; a name's regular expression), said plainly."""
+    if kind == "string_pattern_mismatch" and ctx.get("pattern") == NAME_PATTERN:
+        return NAME_RULE
+    for bound, word in (("min_length", "at least"), ("max_length", "at most")):
+        count = ctx.get(bound)
+        if kind in ("too_short", "too_long") and isinstance(count, int):
+            return f"{word} {count} item{'s' * (count != 1)}"
+    return None
 
 
 _MESSAGE_PREFIXES = (

@@ -63,8 +63,8 @@ def set_path(tree: Any, path: tuple[Any, ...], value: Any) -> Any:
     [
         (("schema_version",), 2, "schema_version", "1 (the only schema_version)"),
         (("schema_version",), "1", "schema_version", "1 (the only"),
-        (("name",), "Office!", "name", "pattern"),
-        (("name",), "", "name", "pattern"),
+        (("name",), "Office!", "name", "lower-case letters a-z, digits"),
+        (("name",), "", "name", "lower-case letters a-z, digits"),
         (("description",), "x" * 2001, "description", "at most 2000"),
         (("landmarks",), "yes", "landmarks", "true or false"),
         (("landmarks",), 1, "landmarks", "true or false"),

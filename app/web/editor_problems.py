@@ -64,7 +64,8 @@ class EditorProblem:
     related_walls: tuple[int, ...] = ()
 
     def __str__(self) -> str:
-        return f"{self.cause.label}: {self.problem}"
+        label = self.cause.label  # "name: name: ..." said the field twice
+        return str(self.problem) if self.problem.location == label else f"{label}: {self.problem}"
 
 
 @dataclass(frozen=True)
