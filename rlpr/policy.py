@@ -85,6 +85,11 @@ def check_meta(meta: object, source: str) -> dict[str, Any]:
          _integer_in(meta.get("num_actions", 3), 3, 5)),
         ("near_depth", meta.get("near_depth", 1.0), _DEPTH, _depth(meta.get("near_depth", 1.0))),
     ]
+    from rlpr.readings import reading_names
+
+    reading = meta.get("reading")
+    checks.append(("reading", reading, f"null or one of {', '.join(reading_names())}",
+                   reading is None or reading in reading_names()))
     train = meta.get("train_config", {})
     checks.append(("train_config", train, "a JSON object", isinstance(train, dict)))
     if isinstance(train, dict):
@@ -229,6 +234,11 @@ def load_policy(path: Path) -> Policy:
     except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, zlib.error) as error:
         raise ValueError(f"{source}: not a readable policy file ({error})") from None
     meta = check_meta(meta, source)
+    for field, array in (("num_rays", landmarks), ("num_actions", q)):  # as the table is
+        if field in meta and array.ndim == 2 and meta[field] != array.shape[1]:
+            raise ValueError(f"{source}: meta.{field} is {meta[field]}, but the table has "
+                             f"{array.shape[1]} ({'obs_landmarks' if field == 'num_rays' else 'q'}"
+                             f" columns)")
     variant = meta.get("variant", "eq1")
     codes_needed = 1 << num_bits(variant)
     if coarse.ndim != 2 or coarse.shape[0] != codes_needed:

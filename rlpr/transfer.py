@@ -308,8 +308,10 @@ def load_transferred(path: str | os.PathLike[str]) -> tuple[TransferredPolicy, d
 def _read_npz(path: str | os.PathLike[str], where: str) -> dict[str, NDArray[Any]]:
     if Path(path).is_file():
         if not zipfile.is_zipfile(path):  # np.load would try a .npy array or a pickle
-            raise ValueError(f"{where}: expected an npz policy file (a zip archive), found "
-                             "other bytes")
+            with open(path, "rb") as stream:
+                npy = stream.read(6) == b"\x93NUMPY"
+            raise ValueError(f"{where}: expected an npz policy file (a zip archive), "
+                             + ("got a single .npy array" if npy else "found other bytes"))
         check_arrays(Path(path), where)
     try:
         data = np.load(path, allow_pickle=False)

@@ -152,3 +152,41 @@ def test_a_full_disk_and_an_out_folder_that_cannot_be_made_are_one_line(
     code, _, err = run_cli(capsys, "reproduce", "eq5-office", "--quick", "--seeds", "1",
                            "--workers", "1", "--out", str(blocker / "sub"))
     assert code == 2 and "--out: cannot make the folder" in _one_error_line(err)
+
+
+def _with_meta(tmp_path: Path, **changes: object) -> Path:
+    import json
+
+    with zipfile.ZipFile(DEMO) as archive, archive.open("meta.npy") as stream:
+        meta = json.loads(str(np.lib.format.read_array(stream)))
+    meta.update(changes)
+    buffer = io.BytesIO()
+    np.lib.format.write_array(buffer, np.array(json.dumps(meta)))
+    return _with_member(tmp_path, "meta.npy", buffer.getvalue())
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"reading": "bogus"}, "meta.reading: expected null or one of"),
+    ({"num_actions": 5}, "meta.num_actions is 5, but the table has 3 (q columns)"),
+    ({"num_rays": 3}, "meta.num_rays is 3, but the table has 7 (obs_landmarks columns)"),
+])
+def test_a_meta_that_contradicts_its_table_or_names_no_reading_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], changes: dict[str, object],
+        message: str) -> None:
+    """Each was taken as it was: evaluate ran under another reading, transfer copied it."""
+    edited = _with_meta(tmp_path, **changes)
+    for argv in (["evaluate", "--policy", str(edited), "--runs", "1"],
+                 ["transfer", "--policy", str(edited), "--out", str(tmp_path / "t")]):
+        code, _, err = run_cli(capsys, *argv)
+        assert code == 2 and message in _one_error_line(err), err
+
+
+def test_train_refuses_a_result_file_that_is_a_folder_before_it_trains(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Found only after training, the run's first files were left without summary.json, and
+    the next try said the folder held a run already."""
+    out = tmp_path / "run"
+    (out / "curves.png").mkdir(parents=True)
+    code, _, err = run_cli(capsys, "train", "--episodes", "20", "--quiet", "--out", str(out))
+    assert code == 2 and "curves.png is a folder" in _one_error_line(err)
+    assert sorted(p.name for p in out.iterdir()) == ["curves.png"]

@@ -341,10 +341,10 @@ def test_a_policy_whose_meta_says_another_width_is_refused_before_loading(
     with pytest.raises(ValueError, match=r"meta\.num_rays: expected an integer 1 to 56, found "
                                          r"1000000000"):
         control.load("ok")
-    meta["num_rays"] = 5  # a width that could be, but is not the session's
+    meta["num_rays"] = 5  # a width that could be, but is not the table's (nor the session's)
     arrays["meta"] = np.array(json.dumps(meta))
     np.savez(path, **arrays)
-    with pytest.raises(ValueError, match="5 landmark scans, the session 7"):
+    with pytest.raises(ValueError, match=r"meta\.num_rays is 5, but the table has 7"):
         control.load("ok")
 
 

@@ -446,7 +446,7 @@ def _write(path: Path, **overrides: object) -> Path:
         ({"q_rlpr": None}, "missing key 'q_rlpr'"),
         ({"format": np.array("rlpr-lab-policy/0")}, "key 'format': expected 'rlpr-lab-policy/1'"),
         ({"format": np.array([1, 2])}, "key 'format': expected a string, got dtype int64"),
-        ({"meta": np.array("{not json")}, "key 'meta': expected a JSON object, got invalid JSON"),
+        ({"meta": np.array("{not json")}, "meta: expected a JSON object, found text that is not"),
         ({"meta": np.array("[1, 2]")}, "key 'meta': expected a JSON object, got list"),
         ({"meta": np.array('{"kind": "tabular"}')}, "expected kind 'rlpr-only', got 'tabular'"),
         ({"meta": np.array('{"kind": "rlpr-only", "num_actions": 5}')}, "'num_actions' is 5"),
@@ -458,7 +458,7 @@ def _write(path: Path, **overrides: object) -> Path:
         ({"support": np.zeros(4, np.int64)}, "key 'support': expected > 0 exactly"),
         ({"has_data": np.zeros((4, 3), bool)}, "non-zero values where 'has_data' is False"),
         ({"has_data": np.ones((4, 2), bool)}, r"key 'has_data': expected bool \(4, 3\)"),
-        ({"meta": np.array([{"kind": "rlpr-only"}], dtype=object)}, "no pickled objects"),
+        ({"meta": np.array([{"kind": "rlpr-only"}], dtype=object)}, "holds Python objects"),
     ],
 )
 def test_load_rejects_malformed_files(

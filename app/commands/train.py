@@ -142,6 +142,9 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
     from rlpr.training import new_state
 
     state = new_state(config, world)
+    for name in RESULT_FILES:  # found only at the end, the run's files were left half-written
+        if (out / name).is_dir():
+            raise UserError(f"--out: {out / name} is a folder, where the run writes its {name}")
     if not args.resume:
         _refuse_to_replace(out, force=args.force)
     else:
@@ -165,6 +168,8 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
 
 RUN_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "checkpoints")
 """What a training run's folder holds (any one of them: a run is there)."""
+RESULT_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "curves.png")
+"""The files a run writes into its folder."""
 
 
 def make_out_dir(out: Path) -> None:
