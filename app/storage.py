@@ -407,10 +407,16 @@ class Storage:
         if curves_path.is_file():
             try:
                 curves = read_curves(curves_path)
-            except (OSError, ValueError, KeyError, TypeError, ArithmeticError) as error:
+            except KeyError as error:
+                problems.append(f"curves.csv does not read: it has no column {error}")
+            except (OSError, ValueError, TypeError, ArithmeticError) as error:
                 problems.append(f"curves.csv does not read: {type(error).__name__}: {error}")
         else:
             problems.append("no curves.csv yet")
+        for name in ("config.json", "summary.json"):  # read as {} when broken: say so
+            path = folder / name
+            if path.is_file() and not _read_json_object(path):
+                problems.append(f"{name} does not read as a JSON object (edited by hand?)")
         return RunDetail(self._run_entry(folder), read_config(folder), curves, problems)
 
     def _run_entry(self, folder: Path) -> RunEntry:

@@ -67,3 +67,19 @@ def test_a_worlds_description_refuses_control_characters(client: TestClient, cha
     assert "description" in answer.text and f"U+{ord(char):04X}" in answer.text
     world["description"] = "two lines\nand\ta tab"
     assert client.put("/api/worlds/prose", json=world).status_code in (200, 201)
+
+
+def test_a_runs_broken_files_are_each_named_in_its_problems(
+        client: TestClient, tmp_path: Path) -> None:
+    run = tmp_path / "runs" / "edited"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text("[1, 2]")
+    (run / "summary.json").write_text("{nope")
+    (run / "curves.csv").write_text("when,what\n1,2\n")
+    answer = client.get("/api/runs/edited")
+    assert answer.status_code == 200, answer.text
+    problems = answer.json()["problems"]
+    assert "curves.csv does not read: it has no column 'episode'" in problems, problems
+    assert any(p.startswith("config.json does not read") for p in problems), problems
+    assert any(p.startswith("summary.json does not read") for p in problems), problems
+

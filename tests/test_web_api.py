@@ -50,6 +50,13 @@ def test_sessions_start_empty_and_unknown_ones_are_404(client: TestClient) -> No
     assert response.status_code == 404
 
 
+def test_an_unknown_session_is_named_shortly(client: TestClient) -> None:
+    """A 10,000-character id was echoed whole: a 10 kB answer."""
+    answer = client.get("/api/sessions/" + "x" * 10_000)
+    assert answer.status_code == 404 and len(answer.text) < 300, answer.text[:300]
+    assert "GET /api/sessions lists them" in answer.json()["detail"]
+
+
 def test_bad_commands_are_422(shared_client: TestClient) -> None:
     bad = [{"command": "fly"}, {"command": "step", "count": 0}, {"command": "step", "count": 10**6}]
     for body in bad:

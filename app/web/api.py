@@ -123,7 +123,8 @@ def sessions(context: Context) -> list[SessionState]:
 def _session(context: Context, session_id: str) -> SessionLike:
     session = context.hub.get(session_id)
     if session is None:
-        raise HTTPException(404, f"no session {session_id!r}")
+        shown = repr(session_id[:60]) + ("..." if len(session_id) > 60 else "")
+        raise HTTPException(404, f"no session {shown} (GET /api/sessions lists them)")
     return session
 
 
