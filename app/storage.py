@@ -38,7 +38,7 @@ try:
 except ImportError:  # Windows
     fcntl = None  # type: ignore[assignment]
 
-from rlpr.policy import atomic_write_bytes, load_policy
+from rlpr.policy import MAX_POLICY_ARRAYS_BYTES, atomic_write_bytes, load_policy
 from rlpr.runs import read_config, read_curves
 from rlpr.training import TestBlock
 from rlpr.transfer import load_transferred
@@ -48,8 +48,9 @@ from sim.world import NAME_PATTERN, Problem, World
 
 MAX_POLICY_UPLOAD = 64 * 1024 * 1024
 """Largest policy file accepted for upload (64 MiB)."""
-MAX_POLICY_UNPACKED = 256 * 1024 * 1024
-"""Largest total the arrays of an uploaded policy may unpack to (no decompression bombs)."""
+MAX_POLICY_UNPACKED = MAX_POLICY_ARRAYS_BYTES
+"""Largest total the arrays of an uploaded policy may unpack to (no decompression bombs): the
+loaders' own limit, checked here before the archive is opened for them."""
 MAX_POLICY_MEMBERS = 16
 STALE_TEMP_SECONDS = 3600.0
 """A hidden ``*.tmp`` file this old is what a write left when its process died (writes take

@@ -192,7 +192,7 @@ def parse_meta_json(text: str, source: str) -> Any:
             depth -= 1
     try:
         return json.loads(text)
-    except (json.JSONDecodeError, RecursionError, ValueError) as error:
+    except ValueError as error:  # bad JSON, or an integer of more than 4300 digits
         raise ValueError(f"{source}: meta: expected a JSON object, found text that is not "
                          f"JSON ({_first_line(error)})") from None
 
@@ -231,7 +231,7 @@ def load_policy(path: Path) -> Policy:
             codes = _array(data, "obs_rlpr", source)
             q = _array(data, "q", source)
             coarse = _array(data, "coarse", source)
-    except (OSError, zipfile.BadZipFile, EOFError, json.JSONDecodeError, zlib.error) as error:
+    except (OSError, zipfile.BadZipFile, EOFError, zlib.error) as error:
         raise ValueError(f"{source}: not a readable policy file ({error})") from None
     meta = check_meta(meta, source)
     for field, array in (("num_rays", landmarks), ("num_actions", q)):  # as the table is
