@@ -11,7 +11,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from app.errors import UserError
+from app.errors import UserError, printable
 
 COMMAND_MODULES = ("world", "demo", "lesson", "bench", "train", "evaluate", "transfer", "serve",
                    "reproduce", "readings")
@@ -20,7 +20,7 @@ COMMAND_MODULES = ("world", "demo", "lesson", "bench", "train", "evaluate", "tra
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {printable(message)}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()  # here, not at exit: a full disk is then a message, too
         return code
     except UserError as error:
-        print(f"rlpr-lab: error: {error}", file=sys.stderr)
+        print(f"rlpr-lab: error: {printable(str(error))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("rlpr-lab: interrupted", file=sys.stderr)
@@ -62,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except OSError as error:  # the file system's refusal no command foresaw: a full disk, say
-        print(f"rlpr-lab: error: {_os_error(error)}", file=sys.stderr)
+        print(f"rlpr-lab: error: {printable(_os_error(error))}", file=sys.stderr)
         return 2
 
 

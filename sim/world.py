@@ -124,8 +124,8 @@ class Pose(BaseModel):
     )
 
 
-_BIDI_CONTROLS = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e"
-                           "\u2066\u2067\u2068\u2069")
+BIDI_CONTROLS = frozenset("\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e"
+                          "\u2066\u2067\u2068\u2069")
 """Characters that change the direction text is shown in."""
 
 
@@ -176,7 +176,7 @@ class World(BaseModel):
         for char in text:
             if char in "\n\t":
                 continue
-            if unicodedata.category(char) in ("Cc", "Cs") or char in _BIDI_CONTROLS:
+            if unicodedata.category(char) in ("Cc", "Cs") or char in BIDI_CONTROLS:
                 raise ValueError(f"expected printable text, found the control character "
                                  f"U+{ord(char):04X}")
         return text

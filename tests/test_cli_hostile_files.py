@@ -190,3 +190,62 @@ def test_train_refuses_a_result_file_that_is_a_folder_before_it_trains(
     code, _, err = run_cli(capsys, "train", "--episodes", "20", "--quiet", "--out", str(out))
     assert code == 2 and "curves.png is a folder" in _one_error_line(err)
     assert sorted(p.name for p in out.iterdir()) == ["curves.png"]
+
+
+def test_demo_build_refuses_an_output_it_cannot_write_before_it_trains(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Found only after minutes of training, the policies were built and then lost."""
+    out = tmp_path / "demos"
+    (out / "manifest.json").mkdir(parents=True)
+    code, _, err = run_cli(capsys, "demo", "build", "--only", "office-grlpr", "--out", str(out))
+    assert code == 2 and "manifest.json is a folder" in _one_error_line(err)
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json"]  # nothing trained
+    under_a_file = tmp_path / "a-file"
+    under_a_file.write_text("x")
+    code, _, err = run_cli(capsys, "demo", "build", "--only", "office-grlpr",
+                           "--out", str(under_a_file / "demos"))
+    assert code == 2 and "cannot make the folder" in _one_error_line(err)
+
+
+@pytest.mark.parametrize("argv", [
+    ["train", "--episodes", "5", "--out", ""],
+    ["reproduce", "--out", ""],
+    ["evaluate", "--policy", ""],
+    ["world", "list", "--data-dir", ""],
+])
+def test_an_empty_path_is_refused_not_taken_as_the_current_folder(
+        argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """``--out "$UNSET"`` used to write a run into the current folder."""
+    with pytest.raises(SystemExit) as exited:
+        main(argv)
+    _, err = capsys.readouterr()
+    assert exited.value.code == 2 and "expected a path, got an empty string" in err
+
+
+def test_a_data_folder_that_is_a_file_is_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    a_file = tmp_path / "data"
+    a_file.write_text("not a folder")
+    for argv in (["world", "list", "--data-dir", str(a_file)],
+                 ["train", "--episodes", "5", "--out", str(tmp_path / "r"),
+                  "--data-dir", str(a_file)]):
+        with pytest.raises(SystemExit) as exited:
+            main(argv)
+        _, err = capsys.readouterr()
+        assert exited.value.code == 2 and f"{a_file} is a file, not a folder" in err
+    assert a_file.read_text() == "not a folder"
+
+
+def test_control_characters_in_a_path_or_a_message_never_reach_the_terminal_raw(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A name holding an escape sequence cleared the terminal when it was echoed."""
+    with pytest.raises(SystemExit) as exited:
+        main(["evaluate", "--policy", str(tmp_path / "x\x1b[2J\nfake line.npz")])
+    _, err = capsys.readouterr()
+    assert exited.value.code == 2 and "\x1b" not in err
+    assert "the path holds the control character \\x1b" in err
+    # a name the command finds by itself (not an argument) is escaped where it is printed
+    name = tmp_path / "y\u202egpj.npz"
+    code, _, err = run_cli(capsys, "evaluate", "--policy", str(name), "--runs", "1")
+    line = _one_error_line(err)
+    assert code == 2 and "\u202e" not in err and "y\\u202egpj.npz: no such policy file" in line

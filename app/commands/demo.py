@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.commands import compile_first
+from app.commands import compile_first, path_arg
+from app.commands.train import make_out_dir
 from app.errors import UserError
 
 
@@ -27,7 +28,7 @@ def register(subparsers: Any) -> None:
         "protocol), transfer where it says so (Eq. 5), write DIR/<name>.npz, measure it "
         "(greedy, seeded) and write DIR/manifest.json and DIR/README.md. The same command "
         "gives the same policies.")
-    build.add_argument("--out", type=Path, default=None, metavar="DIR",
+    build.add_argument("--out", type=path_arg, default=None, metavar="DIR",
                        help="output folder (default: the shipped demos/)")
     build.add_argument("--only", action="append", metavar="NAME",
                        help="build only this policy (repeatable; the manifest then lists "
@@ -44,11 +45,9 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from rlpr.demo_policies import DEMOS_DIR, SPECS, build
+    from rlpr.demo_policies import DEMOS_DIR, MANIFEST, SPECS, build
 
-    out: Path = args.out or DEMOS_DIR
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out: {out} exists and is not a folder")
+    out: Path = DEMOS_DIR if args.out is None else args.out
     specs = SPECS
     if args.only:
         known = {s.name for s in SPECS}
@@ -57,6 +56,7 @@ def run_build(args: argparse.Namespace) -> int:
             raise UserError(f"--only: no demo policy {unknown[0]!r} (known: "
                             f"{', '.join(sorted(known))})")
         specs = tuple(s for s in SPECS if s.name in args.only)
+    make_out_dir(out, (*(f"{s.name}.npz" for s in specs), MANIFEST, "README.md"))
     compile_first(("training", "evaluation"))
     start = time.monotonic()
 

@@ -9,7 +9,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from app.commands import compile_first
+from app.commands import compile_first, folder_arg, path_arg
 from app.commands.readings import add_reading_argument, reading_arg
 from app.commands.train import add_world_and_noise_arguments, load_world_arg, sim_config_from_args
 from app.errors import UserError, first_line
@@ -25,7 +25,7 @@ def register(subparsers: Any) -> None:
         "fixed-length runs that only a collision ends. Noise settings come from this command "
         "line (default perfect lines, sigma 1); the RLPR variant from the policy.",
     )
-    p.add_argument("--policy", type=Path, required=True, metavar="FILE", help="policy file")
+    p.add_argument("--policy", type=path_arg, required=True, metavar="FILE", help="policy file")
     add_world_and_noise_arguments(p)
     add_reading_argument(p, "simulate the robot, its sensors and their noise model under this "
                          "reading instead of the one the policy was trained under (default: "
@@ -40,10 +40,10 @@ def register(subparsers: Any) -> None:
                    help="the world's test starts or seeded random starts (default: for goal "
                    "the test starts, random ones in a world without any; random for wander)")
     p.add_argument("--seed", type=int, default=0, help="seed of the starts and runs (default 0)")
-    p.add_argument("--trajectories", type=Path, metavar="PNG",
+    p.add_argument("--trajectories", type=path_arg, metavar="PNG",
                    help="plot the runs over the world (.png or .svg) and save them as JSON "
                    "next to it (same name, .json)")
-    p.add_argument("--data-dir", type=Path, metavar="DIR",
+    p.add_argument("--data-dir", type=folder_arg, metavar="DIR",
                    help="data folder whose worlds/ holds the user worlds --world may name "
                    "(default: the per-user data folder)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")

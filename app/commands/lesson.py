@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from app.commands import path_arg
 from app.commands.world import add_data_dir_argument
 
 
@@ -22,7 +23,7 @@ def register(subparsers: Any) -> None:
         description="Check each FILE: TOML, every field, the worlds and demo policies it "
         "names. One summary line per good file; one line per problem of a bad one (file, "
         "field, what was expected, what was found). Exit 0 when all are good, else 2.")
-    check.add_argument("files", nargs="+", type=Path, metavar="FILE", help="a lesson file")
+    check.add_argument("files", nargs="+", type=path_arg, metavar="FILE", help="a lesson file")
     add_data_dir_argument(check)
     check.set_defaults(run=run_check)
 

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.commands import compile_first
+from app.commands import compile_first, path_arg
 from app.commands.train import make_out_dir
 from app.errors import UserError
 from rlpr.readings import DEFAULT_READING, get_reading, reading_names
@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
                    "study that chose the default reading, docs/results/calibration/PROTOCOL.md)")
     p.add_argument("--seeds", type=int, metavar="N",
                    help="seeds 0..N-1 per run (default 5; with --quick 2)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
     p.add_argument("--reading", action="append", metavar="NAME",
                    help="which reading of the numbers the paper does not state to run "
                    f"(repeatable: one column of REPORT.md each, the first decides the status "

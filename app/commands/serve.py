@@ -10,12 +10,12 @@ import sys
 import threading
 import time
 import webbrowser
-from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
 import uvicorn
 
+from app.commands import folder_arg
 from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError
 
@@ -31,7 +31,7 @@ def register(subparsers: Any) -> None:
     add("--world", default="office", help="world name or JSON file (default: office)")
     add("--host", default="127.0.0.1", help="interface to listen on (default: 127.0.0.1)")
     add("--port", type=int, default=8000, help="port (default: 8000; 0 = any free port)")
-    add("--data-dir", type=Path, default=None,
+    add("--data-dir", type=folder_arg, default=None,
         help="user worlds, policies and runs (default: the per-user data folder)")
     add("--token", default=None,
         help="token that API writes (POST/PUT/DELETE) need as 'Authorization: Bearer TOKEN', "

@@ -10,7 +10,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from app.commands import compile_first
+from app.commands import compile_first, folder_arg, path_arg
 from app.commands.readings import add_reading_argument, reading_arg
 from app.errors import UserError, first_line
 
@@ -44,11 +44,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--force", action="store_true",
                    help="replace the run DIR holds already (without it, a new run into a "
                    "run's folder is refused)")
-    p.add_argument("--init-from", type=Path, metavar="FILE",
+    p.add_argument("--init-from", type=path_arg, metavar="FILE",
                    help="a transferred policy (rlpr-lab transfer) that initialises unseen "
                    "observations")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--data-dir", type=Path, metavar="DIR",
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--data-dir", type=folder_arg, metavar="DIR",
                    help="data folder whose worlds/ holds the user worlds --world may name "
                    "(default: the per-user data folder)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
@@ -142,9 +142,7 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
     from rlpr.training import new_state
 
     state = new_state(config, world)
-    for name in RESULT_FILES:  # found only at the end, the run's files were left half-written
-        if (out / name).is_dir():
-            raise UserError(f"--out: {out / name} is a folder, where the run writes its {name}")
+    refuse_folders(out, RESULT_FILES)  # before --force removes anything of the old run
     if not args.resume:
         _refuse_to_replace(out, force=args.force)
     else:
@@ -161,7 +159,7 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
         init_from = Path(recorded) if recorded else None
     if init_from is not None:
         _apply_init(state, init_from, resumed=args.resume)
-    make_out_dir(out)
+    make_out_dir(out, RESULT_FILES)  # found only at the end, a run's files were half-written
     runs.write_config(out, state, init_from=str(init_from) if init_from else None)
     return state
 
@@ -172,14 +170,31 @@ RESULT_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "curv
 """The files a run writes into its folder."""
 
 
-def make_out_dir(out: Path) -> None:
-    """``--out`` as a folder, made if missing; a clear error where it cannot be."""
+def make_out_dir(out: Path, writes: tuple[str, ...] = ()) -> None:
+    """``--out`` as a folder, made if missing, where a file can be written, and where none of
+    ``writes`` (the names the command will write) is a folder: a clear error where it
+    cannot be, before the command's work rather than after it."""
+    import tempfile
+
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {out} exists and is not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UserError(f"--out: cannot make the folder {out}: {error.strerror}") from None
+    refuse_folders(out, writes)
+    try:
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as error:
+        raise UserError(f"--out: cannot write in {out}: {error.strerror}") from None
+
+
+def refuse_folders(out: Path, names: tuple[str, ...]) -> None:
+    """A clear error if any of ``names`` in ``out`` is a folder where a file is written."""
+    for name in names:
+        if (out / name).is_dir():
+            raise UserError(f"--out: {out / name} is a folder, where this command writes a file")
 
 
 def _refuse_to_replace(out: Path, *, force: bool) -> None:

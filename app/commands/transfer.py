@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from app.commands import path_arg
 from app.commands.readings import add_reading_argument, reading_arg
 from app.commands.train import make_out_dir
 from app.errors import UserError
@@ -24,11 +25,11 @@ def register(subparsers: Any) -> None:
         "1 / max |Q| (Eq. 2). Writes DIR/policy.npz, a psi_r-only policy that 'rlpr-lab "
         "evaluate' runs in any world and 'rlpr-lab train --init-from' learns from.",
     )
-    p.add_argument("--policy", type=Path, required=True, metavar="FILE",
+    p.add_argument("--policy", type=path_arg, required=True, metavar="FILE",
                    help="learned policy (policy.npz or a checkpoint)")
     p.add_argument("--method", choices=sorted(METHODS), default="vote",
                    help="vote: Eq. (5); weighted: Eq. (2) (default vote)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", type=path_arg, required=True, metavar="DIR", help="output folder")
     add_reading_argument(p, "the reading the transferred policy is to drive under (recorded "
                          "in its file: 'rlpr-lab evaluate' simulates with it; default: the "
                          "source policy's own)")

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.commands import folder_arg, path_arg
 from app.errors import UserError
 from app.storage import Storage, default_data_dir
 from sim.loading import WorldError, load_world
@@ -52,14 +53,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     render.add_argument("file", metavar="FILE", help="world file or world name")
     add_data_dir_argument(render)
     render.add_argument(
-        "--out", required=True, type=Path, metavar="PNG", help="output picture (.png or .svg)"
+        "--out", required=True, type=path_arg, metavar="PNG", help="output picture (.png or .svg)"
     )
     render.set_defaults(run=run_render)
 
 
 def add_data_dir_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--data-dir", type=Path, default=None, metavar="DIR",
+        "--data-dir", type=folder_arg, default=None, metavar="DIR",
         help="data folder whose worlds/ holds the user worlds (default: the per-user data "
         "folder, as for rlpr-lab serve)",
     )
