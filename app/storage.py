@@ -407,11 +407,11 @@ class Storage:
         curves_path = folder / "curves.csv"
         if curves_path.is_file():
             try:
-                curves = read_curves(curves_path)
-            except KeyError as error:
-                problems.append(f"curves.csv does not read: it has no column {error}")
-            except (OSError, ValueError, TypeError, ArithmeticError) as error:
-                problems.append(f"curves.csv does not read: {type(error).__name__}: {error}")
+                curves = read_curves(curves_path, non_finite=True)  # rows left out later
+            except ValueError as error:
+                problems.append(f"curves.csv does not read: {error}")
+            except OSError as error:
+                problems.append(f"curves.csv does not read: {error.strerror}")
         else:
             problems.append("no curves.csv yet")
         for name in ("config.json", "summary.json"):  # read as {} when broken: say so

@@ -239,6 +239,9 @@ def load_policy(path: Path) -> Policy:
             raise ValueError(f"{source}: meta.{field} is {meta[field]}, but the table has "
                              f"{array.shape[1]} ({'obs_landmarks' if field == 'num_rays' else 'q'}"
                              f" columns)")
+    if not meta.get("grlpr", False) and coarse.size and np.any(coarse != 0):
+        raise ValueError(f"{source}: meta.grlpr is false, but the coarse tiling holds learned "
+                         "values (a GRLPR table): say \"grlpr\": true, or zero 'coarse'")
     variant = meta.get("variant", "eq1")
     codes_needed = 1 << num_bits(variant)
     if coarse.ndim != 2 or coarse.shape[0] != codes_needed:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -69,16 +70,34 @@ def write_curves(out: Path, state: TrainState) -> None:
     atomic_write_bytes(out / "curves.csv", text.getvalue().encode())
 
 
-def read_curves(path: Path) -> list[TestBlock]:
+def read_curves(path: Path, *, non_finite: bool = False) -> list[TestBlock]:
+    """The test blocks of a run's ``curves.csv``. ValueError saying what is wrong with the
+    file (a missing column, a cell that is not a number, a rate outside 0..1, and, unless
+    ``non_finite``, a NaN or an infinity), without its path: the caller names the file as
+    its user knows it."""
     with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    blocks = []
-    for row in rows:
-        values: dict[str, Any] = {
-            k: (int(float(row[k])) if k in ("episode", "observations") else float(row[k]))
-            for k in CURVE_FIELDS
-        }
-        blocks.append(TestBlock(**values))
+        reader = csv.DictReader(f)
+        missing = [k for k in CURVE_FIELDS if k not in (reader.fieldnames or ())]
+        if missing:
+            raise ValueError(f"it has no column {missing[0]!r}")
+        blocks = []
+        for line, row in enumerate(reader, start=2):
+            values: dict[str, Any] = {}
+            for k in CURVE_FIELDS:
+                cell = row[k]
+                try:
+                    value = float(cell)
+                except (TypeError, ValueError):
+                    raise ValueError(f"line {line}: {k} is {cell!r}, not a number") from None
+                if not math.isfinite(value):
+                    if non_finite and k != "episode":
+                        values[k] = value
+                        continue
+                    raise ValueError(f"line {line}: {k} is {cell}, expected a finite number")
+                if k.endswith("_rate") and not 0 <= value <= 1:
+                    raise ValueError(f"line {line}: {k} is {cell}, expected a rate from 0 to 1")
+                values[k] = int(value) if k in ("episode", "observations") else value
+            blocks.append(TestBlock(**values))
     return blocks
 
 
@@ -94,6 +113,22 @@ def latest_checkpoint(out: Path) -> Path | None:
     return found[-1] if found else None
 
 
+def config_differences(saved: TrainConfig, now: TrainConfig) -> list[str]:
+    """Each setting where two configurations differ, as ``"learn.alpha: 0.2 in the
+    checkpoint, 0.1 now"`` (dotted field paths, in the configuration's order)."""
+    found: list[str] = []
+
+    def walk(a: Any, b: Any, path: str) -> None:
+        if isinstance(a, dict) and isinstance(b, dict):
+            for key in dict.fromkeys([*a, *b]):
+                walk(a.get(key), b.get(key), f"{path}.{key}" if path else str(key))
+        elif a != b:
+            found.append(f"{path}: {json.dumps(a)} in the checkpoint, {json.dumps(b)} now")
+
+    walk(saved.model_dump(mode="json"), now.model_dump(mode="json"), "")
+    return found
+
+
 def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> TrainState:
     """Continue ``state`` (a fresh run of the same config) from a checkpoint."""
     policy = load_policy(checkpoint)
@@ -101,8 +136,12 @@ def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> T
     if "rng_state" not in meta:
         raise ValueError(f"{checkpoint}: not a training checkpoint (no Generator state)")
     saved = TrainConfig.model_validate(meta["train_config"])
-    if saved.model_copy(update={"episodes": state.config.episodes}) != state.config:
-        raise ValueError(f"{checkpoint}: was trained with another configuration than this run")
+    differences = config_differences(saved.model_copy(update={"episodes": state.config.episodes}),
+                                     state.config)
+    if differences:
+        shown = "; ".join(differences[:3]) + ("; ..." if len(differences) > 3 else "")
+        raise ValueError(f"{checkpoint}: was trained with another configuration than this run "
+                         f"({shown})")
     if meta.get("world") != state.world.name:  # the table and the curves are that world's
         raise ValueError(f"{checkpoint}: was trained in world {meta.get('world')!r}, not "
                          f"{state.world.name!r} (give that world's --world)")
@@ -113,7 +152,11 @@ def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> T
     state.steps_done = int(meta["steps"])
     state.seconds = float(meta["seconds"])
     if curves is not None and curves.is_file():
-        state.curve = [b for b in read_curves(curves) if b.episode <= state.episodes_done]
+        try:
+            blocks = read_curves(curves)
+        except ValueError as error:
+            raise ValueError(f"{curves}: {error}") from None
+        state.curve = [b for b in blocks if b.episode <= state.episodes_done]
     return state
 
 

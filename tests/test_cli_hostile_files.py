@@ -169,6 +169,7 @@ def _with_meta(tmp_path: Path, **changes: object) -> Path:
     ({"reading": "bogus"}, "meta.reading: expected null or one of"),
     ({"num_actions": 5}, "meta.num_actions is 5, but the table has 3 (q columns)"),
     ({"num_rays": 3}, "meta.num_rays is 3, but the table has 7 (obs_landmarks columns)"),
+    ({"grlpr": False}, "meta.grlpr is false, but the coarse tiling holds learned values"),
 ])
 def test_a_meta_that_contradicts_its_table_or_names_no_reading_is_refused(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], changes: dict[str, object],

@@ -151,6 +151,27 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
                  "--quiet"]) == 0
     assert capsys.readouterr().out.startswith("0 job(s) run, 4 reused")
+    # a result edited by hand past any sense is not reported (7.5 was printed as 750 %): the
+    # job runs again; a curves.csv that does not read is one line naming it
+    job = next(j for j in jobs_for([plans(QUICK)["fig5-prolong"]], QUICK, [0])
+               if j.kind == "train")
+    folder = out / "runs" / job.key
+    done = json.loads((folder / "done.json").read_text())
+    rate = next(k for k in done if k.endswith("_rate"))
+    (folder / "done.json").write_text(json.dumps({**done, rate: 7.5}))
+    assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().out.startswith("1 job(s) run, 3 reused")
+    assert json.loads((folder / "done.json").read_text())[rate] <= 1
+    assert "750.0%" not in (out / "REPORT.md").read_text()
+    curves = folder / "curves.csv"
+    header, first, *rest = curves.read_text().splitlines()
+    curves.write_text("\n".join([header, "x" + first[1:], *rest]) + "\n")
+    assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"rlpr-lab: error: {curves}: line 2: ") and "not a number" in err
+    assert len(err.splitlines()) == 1
 
 
 def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,

@@ -4,6 +4,7 @@ checkpoints and policy files, and that it learns."""
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict
 from functools import cache
 from pathlib import Path
@@ -172,8 +173,12 @@ def test_resuming_from_a_checkpoint_equals_an_uninterrupted_run(tmp_path: Path,
 def test_restore_refuses_another_configuration(tmp_path: Path) -> None:
     state = _train(_config(episodes=100))
     path = runs.save_checkpoint(tmp_path, state)
-    with pytest.raises(ValueError, match="another configuration"):
+    with pytest.raises(ValueError, match="another configuration") as refused:
         runs.restore_state(new_state(_config(episodes=100, seed=5), _office()), path, None)
+    # it names the setting that differs, with both values, and nothing else
+    assert "(seed: 0 in the checkpoint, 5 now)" in str(refused.value)
+    with pytest.raises(ValueError, match=r"\(sim\.sigma: 1\.0 in the checkpoint, 0\.8 now\)"):
+        runs.restore_state(new_state(_config(episodes=100, sigma=0.8), _office()), path, None)
 
 
 def test_policy_file_round_trip_without_pickle(tmp_path: Path) -> None:
@@ -265,3 +270,20 @@ def test_benchmark_labels_a_quick_measurement_as_extrapolated(
         result["train_seconds_measured"] * 200, rel=0.01)
     assert result["train_episodes_measured"] == 200
     assert result["train_steps_per_s"] > 0 and result["test_steps"] > 0
+
+
+@pytest.mark.parametrize(("row", "message"), [
+    ("100,x,0.1,0.1,50,0.5,10,1.0", "line 2: success_rate is 'x', not a number"),
+    ("100,7.5,0.1,0.1,50,0.5,10,1.0", "line 2: success_rate is 7.5, expected a rate from 0 to 1"),
+    ("100,nan,0.1,0.1,50,0.5,10,1.0", "line 2: success_rate is nan, expected a finite number"),
+])
+def test_a_curves_file_edited_past_sense_says_where(tmp_path: Path, row: str,
+                                                    message: str) -> None:
+    """Read as it was, a hand-edited 7.5 became a 750 % success in a report."""
+    path = tmp_path / "curves.csv"
+    path.write_text(",".join(runs.CURVE_FIELDS) + "\n" + row + "\n")
+    with pytest.raises(ValueError, match=re.escape(message)):
+        runs.read_curves(path)
+    path.write_text("episode,success_rate\n100,0.5\n")
+    with pytest.raises(ValueError, match="it has no column 'collision_rate'"):
+        runs.read_curves(path)

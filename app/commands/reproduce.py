@@ -95,7 +95,6 @@ def run(args: argparse.Namespace) -> int:
         open_executor,
         plans,
         run_sweep,
-        write_report,
     )
 
     _check(args)
@@ -118,14 +117,26 @@ def run(args: argparse.Namespace) -> int:
         with open_executor(args.workers, args.dask) as executor:
             sweep = run_sweep(jobs, out, executor, progress=not args.quiet)
     except SweepError as error:
-        write_report(out, scale, seeds, readings, command, error.result)
+        _report(out, scale, seeds, readings, command, error.result)
         raise UserError(f"{error}\nfinished runs are kept in {out}; rerun to retry") from None
     except OSError as error:  # e.g. the Dask scheduler cannot be reached
         raise UserError(f"--dask {args.dask}: {error}" if args.dask else str(error)) from None
-    report = write_report(out, scale, seeds, readings, command, sweep)
+    report = _report(out, scale, seeds, readings, command, sweep)
     print(f"{len(sweep.ran)} job(s) run, {len(sweep.skipped)} reused, "
           f"{time.perf_counter() - start:.1f} s; wrote {report}")
     return 0
+
+
+def _report(out: Path, *args: Any) -> Path:
+    """``REPORT.md`` (:func:`rlpr.experiments.write_report`); a run's file that does not read
+    (a curves.csv edited or cut short) is one line naming it."""
+    from rlpr.experiments import write_report
+
+    try:
+        report: Path = write_report(out, *args)
+    except ValueError as error:
+        raise UserError(str(error)) from None
+    return report
 
 
 def _argv(args: argparse.Namespace) -> list[str]:

@@ -80,7 +80,14 @@ def series_runs(plan: Plan, label: str, seeds: list[int], out: Path) -> list[Run
         if done is None:
             continue
         folder = job_dir(out, "train", key)
-        blocks = read_curves(folder / "curves.csv")
+        try:
+            blocks = read_curves(folder / "curves.csv")
+            if not blocks:
+                raise ValueError("holds no test block")
+        except (OSError, ValueError) as error:
+            why = error.strerror if isinstance(error, OSError) else str(error)
+            raise ValueError(f"{folder / 'curves.csv'}: {why} (remove {folder} to run it "
+                             "again)") from None
         found.append(RunData(
             seed, key, done, np.array([b.episode for b in blocks]),
             np.array([b.success_rate for b in blocks]),

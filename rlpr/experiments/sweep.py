@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import multiprocessing
 import os
 import sys
@@ -54,13 +55,22 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def read_done(out: str | Path, kind: str, key: str) -> dict[str, Any] | None:
-    """The result of a finished job, or None if it has not finished (or its file is broken)."""
+    """The result of a finished job, or None if it has not finished or its file is broken
+    (then the job runs again): not a JSON object, a number that is not finite, or a rate
+    (``*_rate``) outside 0..1 (a hand-edited 7.5 was reported as 750 %)."""
     path = job_dir(out, kind, key) / "done.json"
     try:
         data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
+    except (OSError, ValueError):
         return None
-    return data if isinstance(data, dict) else None
+    if not isinstance(data, dict):
+        return None
+    for name, value in data.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if not math.isfinite(value) or (name.endswith("_rate") and not 0 <= value <= 1):
+            return None
+    return data
 
 
 @dataclass(frozen=True)
