@@ -84,6 +84,24 @@ def test_reset_starts_a_new_episode(session: Session) -> None:
     assert state.episode_return == 0.0
 
 
+def test_a_new_table_counts_its_own_episodes_and_another_world_keeps_counting(
+        session: Session, office: WorldView) -> None:
+    """A demo switch showed "episode 23" for a policy just adopted (its goals and collisions,
+    and its live curve, started again; its episode count did not)."""
+    for _ in range(3):
+        session.send(Reset()).result(TIMEOUT)
+    assert session.state.episode == 4
+    loop = load_world_view("loop")
+    state = session.send(SetWorld(loop)).result(TIMEOUT)
+    assert state.episode == 5  # the same table, driven in another world: its episodes go on
+    table = new_table(8, 3, 1 << 11)
+    state = session.send(AdoptPolicy(table, "eq1", False, "adopted", learning=False)).result(
+        TIMEOUT)
+    assert state.episode == 1 and state.goals == 0 and state.collisions == 0
+    state = session.send(SetVariant("split")).result(TIMEOUT)
+    assert state.episode == 1
+
+
 def test_play_runs_at_the_chosen_speed_and_pause_stops(session: Session) -> None:
     session.send(SetSpeed(20.0)).result(TIMEOUT)
     session.send(Play()).result(TIMEOUT)

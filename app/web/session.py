@@ -382,7 +382,9 @@ class Session:
                                        seed=self._seed, table=table, label=label, reading=name)
         agent = self._learner.agent
         agent.learning = old.learning if learning is None else learning
-        agent.episode = old.episode
+        # the episodes are the table's: a learner that keeps its table (another world) goes on
+        # counting, a new or adopted one starts at 1, as its tallies and live curve do
+        agent.episode = old.episode if table is old.table else 0
         self._new_episode()
         if keep_pose:
             with contextlib.suppress(ValueError):  # where it no longer fits: a random start
