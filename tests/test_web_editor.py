@@ -20,12 +20,13 @@ import httpx
 import numpy as np
 import pytest
 import viser
-from browser_support import wait_for
+from browser_support import open_viewer, wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.storage import Storage
 from app.web.editor import ClientEditor, EditorRegistry, ground_point
 from app.web.live import LiveApp
+from app.web.scene import ROBOT_COLOUR
 from rlpr.training import TrainConfig, new_state, run_training
 from sim.validate import reachability
 
@@ -240,6 +241,35 @@ def test_problems_name_their_cause_and_a_taken_landmark_id_is_refused(
     canvas.click(3.0, 1.5)  # on the crossing wall
     wait_for(lambda: len(editor.state.draft.walls) == 4, what="the wall deleted")
     expect(viewer.get_by_text("it crosses walls", exact=False)).to_have_count(0)
+
+
+def _robot_pixels(page: Page, viewer: FrameLocator) -> int:
+    """Pixels of the scene in the live robot's colour (its body seen from above)."""
+    from PIL import Image
+
+    shot = viewer.locator("canvas").first.screenshot()
+    rgb = np.asarray(Image.open(io.BytesIO(shot)).convert("RGB"), dtype=np.int16)
+    return int((np.abs(rgb - np.array(ROBOT_COLOUR)).max(axis=2) <= 20).sum())
+
+
+@pytest.mark.browser
+def test_edit_mode_shows_the_draft_alone_and_gives_the_scene_back(
+        live_app: LiveApp, editors: tuple[EditorRegistry, list[str]],
+        browser: BrowserContext) -> None:
+    """The draft used to be drawn over the live world, with the robot driving across it."""
+    registry, _ = editors
+    page, viewer = open_viewer(browser, live_app)  # its notice dismissed: it covers the scene
+    folder = viewer.get_by_text("Editor", exact=True)
+    drawn = wait_for(lambda: _robot_pixels(page, viewer) > 50, what="the robot drawn")
+    assert drawn
+    (editor,) = wait_for(registry.all, what="the tab's editor")
+    folder.click()
+    viewer.get_by_role("checkbox", name="Edit mode").check()
+    wait_for(lambda: _robot_pixels(page, viewer) == 0, what="the live scene hidden")
+    viewer.get_by_role("checkbox", name="Edit mode").uncheck()
+    wait_for(lambda: _robot_pixels(page, viewer) > 50, what="the live scene back")
+    assert not editor._scene.root.visible
+    page.close()
 
 
 # --- the handlers without a browser ----------------------------------------------------------

@@ -187,8 +187,8 @@ def test_the_landmark_scans_are_made_with_per_segment_colours(
                       ray_walls=np.array([5, -1]), ray_dropped=np.array([False, False]))
     view.show((0.0, 0.0, 0.0), obs)
     (made,) = [m for m in sent if isinstance(m, _messages.LineSegmentsMessage)
-               and m.name == "/perception/rays"]
+               and m.name == "/live/perception/rays"]
     assert made.props.colors.ndim == 3
     (update,) = [m for m in sent if isinstance(m, _messages.SceneNodeUpdateMessage)
-                 and m.name == "/perception/rays"]
+                 and m.name == "/live/perception/rays"]
     assert update.updates["colors"].shape == (2, 2, 3)

@@ -195,7 +195,7 @@ class Viewer:
     def _count(self, raw: bytes) -> None:
         inner = unpack_batch(raw, self._decompress)
         for message in msgspec.msgpack.decode(inner)["messages"]:
-            if message.get("type") == "SetPositionMessage" and message.get("name") == "/robot":
+            if message.get("type") == "SetPositionMessage" and message.get("name") == "/live/robot":
                 self.frames += 1
                 return
 

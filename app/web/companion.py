@@ -153,15 +153,15 @@ class Companion:
 
     def _build(self) -> None:
         scene = self._scene
-        self._frame = scene.add_frame("/companion", show_axes=False)
-        body = scene.add_cylinder("/companion/body", radius=0.25, height=0.04,
+        self._frame = scene.add_frame("/live/companion", show_axes=False)
+        body = scene.add_cylinder("/live/companion/body", radius=0.25, height=0.04,
                                   color=COMPANION_COLOUR, position=(0.0, 0.0, _Z),
                                   cast_shadow=False, receive_shadow=False)
         tip = np.array([[[0.0, 0.0, _Z + 0.03], [0.0, 0.33, _Z + 0.03]]], np.float32)
-        heading = scene.add_line_segments("/companion/heading", tip, line_colour((120, 50, 0)),
+        heading = scene.add_line_segments("/live/companion/heading", tip, line_colour((120, 50, 0)),
                                           thickness=0.06)
         self._trail_node = scene.add_line_segments(
-            "/companion_trail", np.zeros((1, 2, 3), np.float32), line_colour(COMPANION_COLOUR),
+            "/live/companion_trail", np.zeros((1, 2, 3), np.float32), line_colour(COMPANION_COLOUR),
             thickness=0.03, visible=False)
         del body, heading  # removed with their parent frame
         self._nodes = [self._frame, self._trail_node]

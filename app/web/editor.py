@@ -40,6 +40,8 @@ from app.web.editor_state import (
     Point,
     draft_problems,
 )
+from app.web.nodes import set_visible_on
+from app.web.scene import LIVE_ROOT
 from sim.loading import WorldError
 
 EMPTY_WORLD = "empty world"
@@ -205,6 +207,8 @@ class ClientEditor(SceneEvents):
     def _refresh(self) -> None:
         """Draw the draft, bring the panel in line with it, ask for a validation."""
         with self._lock:
+            if self._closed:  # a click handled after its tab went: nothing to draw on
+                return
             draft, state = self.state.draft, self.state
             marks = highlights(self._checked[1]) if self._checked else highlights([])
             self._scene.draw(draft, state.selected, marks, self._pending, state.snap_step)
@@ -254,7 +258,8 @@ class ClientEditor(SceneEvents):
         raise TimeoutError("the editor's validation did not finish")
 
     def close(self) -> None:
-        self._closed = True
+        with self._lock:  # after a draw in progress, before any other
+            self._closed = True
         self._wake.set()
 
     # --- panel handlers --------------------------------------------------------------------
@@ -262,8 +267,13 @@ class ClientEditor(SceneEvents):
     def _on_edit_mode(self) -> None:
         on = bool(self.edit_mode.value)
         with self._lock:
+            if self._closed:
+                return
             self._body.visible = on
             self._scene.root.visible = on
+            # the draft alone: the session (its world, robot, rays, regions) is hidden in this
+            # tab while it is edited, and goes on learning
+            set_visible_on(self.client.scene, LIVE_ROOT, not on)
             self._pending = None
             if on:
                 # viser awaits an async callback (in order) though its stub says sync

@@ -69,7 +69,7 @@ class ExplorePanel:
         self._build(gui, state.variant, order)  # type: ignore[arg-type]
         self.highlight = BitHighlight(scene)
         self._knob = scene.add_cylinder(  # a flat red disc ahead of the robot: drag to turn
-            "/robot/explore/knob", radius=_KNOB_RADIUS, height=0.02, color=_KNOB_COLOUR,
+            "/live/robot/explore/knob", radius=_KNOB_RADIUS, height=0.02, color=_KNOB_COLOUR,
             position=(0.0, _KNOB_AHEAD, _KNOB_Z), cast_shadow=False, receive_shadow=False)
         self._body = view.world.body
         self._body.on_drag(self._on_body_drag)

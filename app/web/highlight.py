@@ -31,9 +31,9 @@ class BitHighlight:
         empty = np.zeros((1, 2, 3), np.float32)
         colour = line_colour(HIGHLIGHT_COLOUR)
         self._outline = scene.add_line_segments(
-            "/robot/explore/outline", empty, colour, thickness=0.05, visible=False)
+            "/live/robot/explore/outline", empty, colour, thickness=0.05, visible=False)
         self._pieces = scene.add_line_segments(
-            "/explore/pieces", empty, colour, thickness=0.12, visible=False)
+            "/live/explore/pieces", empty, colour, thickness=0.12, visible=False)
         self._regions: tuple[str, ...] = ()
         self._key: tuple[object, ...] = ()
         self.pieces = 0  # pieces drawn now (what tests look at)

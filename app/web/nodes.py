@@ -94,3 +94,11 @@ def set_pose(handle: Any, position: tuple[float, float, float],
     if tuple(impl.wxyz) != wxyz:
         impl.wxyz[:] = wxyz
         queue(_messages.SetOrientationMessage(impl.name, wxyz))
+
+
+def set_visible_on(scene: Any, name: str, visible: bool) -> None:
+    """Show or hide the node ``name`` on ``scene`` (one client's ``client.scene``) only, whoever
+    made the node: a tab's editor hides the session's nodes of that tab, including those of a
+    shared session that ``server.scene`` broadcasts. (The node's handle, where there is one,
+    keeps its own ``visible``: nothing else sets the root's.)"""
+    scene._queue_scene_message(_messages.SetSceneNodeVisibilityMessage(name, visible))

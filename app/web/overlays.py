@@ -78,11 +78,11 @@ class PerceptionView:
     def __init__(self, scene: viser.SceneApi) -> None:
         empty = np.zeros((1, 2, 3), np.float32)
         self._pieces = scene.add_line_segments(
-            "/perception/pieces", empty, line_colour(PIECE_COLOUR), thickness=0.035,
+            "/live/perception/pieces", empty, line_colour(PIECE_COLOUR), thickness=0.035,
             visible=False)
         # per-segment colours from the start: a line node cannot switch kinds (nodes.set_props)
         self._rays = scene.add_line_segments(
-            "/perception/rays", empty, np.zeros((1, 2, 3), np.uint8), thickness=0.04,
+            "/live/perception/rays", empty, np.zeros((1, 2, 3), np.uint8), thickness=0.04,
             visible=False)
         self.drawn_pieces = 0  # detected pieces in the last frame (what tests check)
 
@@ -159,7 +159,7 @@ class RegionsView:
                                                         _NEAR_Z if near else _RING_Z)
             centre = region.as_array().mean(axis=0)
             self._nodes.append(self._scene.add_label(
-                f"/robot/rlpr/label/{region.name}", region.name,
+                f"/live/robot/rlpr/label/{region.name}", region.name,
                 position=(float(centre[0]), float(centre[1]), 0.06),
                 font_screen_scale=0.6 if near else 0.75, anchor="center-center",
                 visible=self.visible and self.labels))
@@ -171,17 +171,17 @@ class RegionsView:
                 members = () if lit else names
                 vertices, faces = self._mesh_of(members or names[:1])  # viser needs a mesh
                 self._groups[near, lit] = self._scene.add_mesh_simple(
-                    f"/robot/rlpr/{'near' if near else 'ring'}_{'lit' if lit else 'dark'}",
+                    f"/live/robot/rlpr/{'near' if near else 'ring'}_{'lit' if lit else 'dark'}",
                     vertices, faces, color=colour, opacity=opacity, side="front",
                     cast_shadow=False, receive_shadow=False,
                     visible=self.visible and bool(members))
                 self._members[near, lit] = members
         self._edges = boundary_segments(variant, self._config)
         self._nodes.append(self._scene.add_line_segments(
-            "/robot/rlpr/edges", segments_3d(self._edges, _EDGE_Z), line_colour(EDGE_OFF),
+            "/live/robot/rlpr/edges", segments_3d(self._edges, _EDGE_Z), line_colour(EDGE_OFF),
             thickness=0.012, visible=self.visible))
         self._edge_lit = self._scene.add_line_segments(
-            "/robot/rlpr/edges_on", segments_3d(self._edges[:1], _EDGE_Z + 0.002),
+            "/live/robot/rlpr/edges_on", segments_3d(self._edges[:1], _EDGE_Z + 0.002),
             line_colour(EDGE_ON), thickness=0.05, visible=False)
         self._nodes.append(self._edge_lit)
 
@@ -302,7 +302,7 @@ class QMapView:
                            [-half, half, 0]], np.float32)
         positions = np.column_stack([q_map.centres, np.full(len(q_map.centres), _MAP_Z)])
         self._node = self._scene.add_batched_meshes_simple(
-            "/teaching/q_map", square, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+            "/live/teaching/q_map", square, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1)),
             batched_positions=positions.astype(np.float32),
             batched_colors=map_colours(q_map, quantity), opacity=0.55, side="front",
@@ -322,7 +322,7 @@ class TraceView:
 
     def __init__(self, scene: viser.SceneApi) -> None:
         self._cloud = scene.add_point_cloud(
-            "/teaching/traces", np.zeros((1, 3), np.float32), (255, 0, 0), point_size=0.14,
+            "/live/teaching/traces", np.zeros((1, 3), np.float32), (255, 0, 0), point_size=0.14,
             point_shape="circle", visible=False)
 
     def show(self, heat: np.ndarray | None) -> None:

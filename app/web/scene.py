@@ -1,8 +1,10 @@
 """The top-down scene of one world: grid, start regions, goal, walls, the robot, its trail.
 
-Scene tree: ``/world/...`` is static; ``/robot`` is a frame whose local axes are the
-robot frame of docs/architecture.md (+y along the heading, +x to the robot's right), so
-everything drawn in robot coordinates (rays, RLPR regions) is a child of ``/robot``.
+Scene tree: everything of the session is under :data:`LIVE_ROOT` (``/live``), so that one
+message hides it (the world editor does, for its tab, while it draws a draft). Under it,
+``world/...`` is static; ``robot`` is a frame whose local axes are the robot frame of
+docs/architecture.md (+y along the heading, +x to the robot's right), so everything drawn in
+robot coordinates (rays, RLPR regions) is a child of ``/live/robot``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,9 @@ from app.web.nodes import set_pose, set_props
 from app.web.worlds import WorldView
 
 CAMERA_FOV = math.radians(30.0)
+LIVE_ROOT = "/live"
+"""The frame every node of a session's scene sits under (the world editor's are under
+``/editor``)."""
 _ASSUMED_ASPECT = 1.0  # width / height of the 3D view left of the docked control panel
 _WALL_Z, _GOAL_Z, _START_Z, _TRAIL_Z, _ROBOT_Z = 0.03, 0.01, 0.005, 0.02, 0.05
 
@@ -146,17 +151,18 @@ class WorldScene:
         self._scene = scene
         self._world_nodes: list[viser.SceneNodeHandle] = []
         self.world = world
+        self.root = scene.add_frame(LIVE_ROOT, show_axes=False)  # before its children
         self._draw_world(world)
-        self.robot = scene.add_frame("/robot", show_axes=False)
+        self.robot = scene.add_frame("/live/robot", show_axes=False)
         self.body = scene.add_cylinder(  # draggable (app.web.explore)
-            "/robot/body", radius=robot_radius, height=0.04, color=ROBOT_COLOUR,
+            "/live/robot/body", radius=robot_radius, height=0.04, color=ROBOT_COLOUR,
             position=(0.0, 0.0, _ROBOT_Z),  # viser's cylinder axis is z already
             cast_shadow=False, receive_shadow=False,
         )
         tip_z = _ROBOT_Z + 0.03
         heading = np.array([[[0.0, 0.0, tip_z], [0.0, robot_radius * 1.3, tip_z]]])
         scene.add_line_segments(
-            "/robot/heading", heading.astype(np.float32), line_colour(HEADING_COLOUR),
+            "/live/robot/heading", heading.astype(np.float32), line_colour(HEADING_COLOUR),
             thickness=0.06,
         )
         self._trail = TrailView(scene)
@@ -180,16 +186,16 @@ class WorldScene:
         grid = grid_segments(arrays.bounds, spacing=GRID_SPACING, z=0.0)
         if len(grid):
             add(self._scene.add_line_segments(
-                "/world/grid", grid, line_colour(GRID_COLOUR), thickness=1.0,
+                "/live/world/grid", grid, line_colour(GRID_COLOUR), thickness=1.0,
                 thickness_units="screen"))
         starts = outline_edges(world.start_regions, _START_Z)
         if len(starts):
             add(self._scene.add_line_segments(
-                "/world/starts", starts, line_colour(START_COLOUR), thickness=1.5,
+                "/live/world/starts", starts, line_colour(START_COLOUR), thickness=1.5,
                 thickness_units="screen"))
         vertices, faces = polygon_mesh(arrays.goal, _GOAL_Z)
         add(self._scene.add_mesh_simple(
-            "/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="front",
+            "/live/world/goal", vertices, faces, color=GOAL_COLOUR, opacity=0.45, side="front",
             cast_shadow=False, receive_shadow=False,
         ))
         points = np.zeros((len(arrays.walls), 2, 3), dtype=np.float32)
@@ -200,7 +206,7 @@ class WorldScene:
             [line_colour(landmark_colour(int(m))) for m in arrays.landmarks], dtype=np.uint8
         )
         add(self._scene.add_line_segments(
-            "/world/walls", points, np.repeat(colours[:, None, :], 2, axis=1), thickness=0.12
+            "/live/world/walls", points, np.repeat(colours[:, None, :], 2, axis=1), thickness=0.12
         ))
 
     def show(self, pose: RobotPose, trail: np.ndarray) -> None:
@@ -226,9 +232,9 @@ class TrailView:
     def __init__(self, scene: viser.SceneApi) -> None:
         empty = np.zeros((1, 2, 3), np.float32)
         colour = line_colour(TRAIL_COLOUR)
-        self._old = scene.add_line_segments("/trail", empty, colour, thickness=0.03,
+        self._old = scene.add_line_segments("/live/trail", empty, colour, thickness=0.03,
                                             visible=False)
-        self._recent = scene.add_line_segments("/trail_recent", empty, colour, thickness=0.03,
+        self._recent = scene.add_line_segments("/live/trail_recent", empty, colour, thickness=0.03,
                                                visible=False)
         self._old_key: tuple[int | None, int] | None = None
 
