@@ -200,7 +200,10 @@ def test_on_a_phone_the_world_fits_above_the_panel_and_a_tap_places_the_robot(
     module_live: LiveApp, phone: BrowserContext
 ) -> None:
     known = {s["id"] for s in sessions(module_live)}
-    page, _viewer = open_viewer(phone, module_live)
+    page, viewer = open_viewer(phone, module_live)
+    # the panel's sheet spans the phone's width (viser makes it a 20em card at the right)
+    sheet = viewer.locator('.mantine-Paper-root[style*="position: fixed"]').first.bounding_box()
+    assert sheet is not None and sheet["width"] >= 0.97 * 390, sheet
     session = newest_session(module_live, known)
     canvas = wait_for(lambda: module_live.context.hub.canvas(int(session.id[4:])),
                       what="the canvas fit")

@@ -68,6 +68,10 @@ class CanvasFit:
         self._lock = threading.Lock()
         self.fits = 0  # how often it fitted (what tests look at)
         client.camera.on_update(self._on_camera)
+        # the camera message that connected the client carried its canvas size already, and
+        # a page that neither resizes nor moves sends no other: fit to it now (a phone's page
+        # kept viser's default view, the world half under the panel's sheet)
+        self._on_camera(client.camera)
 
     @property
     def size(self) -> tuple[int, int] | None:
