@@ -337,6 +337,11 @@ def _type_rho_values(browser: BrowserContext, live: LiveApp, values: list[int]) 
     frame.wait_for_function("() => window.rlprViewer.renderer !== null",
                             timeout=CONNECT_TIMEOUT_MS)
     number = slider_input(viewer, "rho (holes)")
+    # an answer to an earlier click (open_viewer's, on the notice) is applied by the next frame
+    # drawn: counted before it was, it made one typed value count twice
+    frame.wait_for_function("() => { const a = window.rlprViewer.answers; "
+                            "return !a.skipApplying || a.applied === a.answered; }",
+                            timeout=10_000)
     before = frame.evaluate(_ANSWERS)
     for rho in values:
         number.select_text()
