@@ -106,8 +106,10 @@ class BrokenFile(StorageError):
     """A file in the data folder that no longer loads (edited by hand, say)."""
 
 
-def check_name(name: str, kind: str = "name") -> str:
-    """``name`` when it follows the safe pattern, else :class:`BadName` saying what is wrong."""
+def check_name(name: str, kind: str = "name", *, to_read: bool = False) -> str:
+    """``name`` when it follows the safe pattern, else :class:`BadName` saying what is wrong.
+    A reserved name is :class:`AlreadyExists` for a write, and :class:`NotFound` ``to_read``:
+    no file can have it (a GET of ``/api/worlds/con`` answered 409 Conflict)."""
     if not isinstance(name, str) or not name.isascii() or not re.fullmatch(NAME_PATTERN, name):
         shown = repr(name[:80]) + ("..." if len(name) > 80 else "")
         raise BadName(
@@ -115,6 +117,8 @@ def check_name(name: str, kind: str = "name") -> str:
             "'-' and '_', starting with a letter or digit (no dots, slashes or spaces)"
         )
     if name in RESERVED_NAMES:
+        if to_read:
+            raise NotFound(f"{kind} {name!r}: no such {kind} (the name is reserved: none has it)")
         raise AlreadyExists(f"{kind} {name!r}: this name is reserved; choose another")
     return name
 
@@ -245,7 +249,7 @@ class Storage:
         return [p for p in _named_files(self.worlds_dir, ".json") if p.stem in taken]
 
     def find_world(self, name: str) -> WorldEntry:
-        check_name(name, "world")
+        check_name(name, "world", to_read=True)
         if self._builtin_path(name).is_file():
             return WorldEntry(name, "built-in", self._builtin_path(name))
         path = self.worlds_dir / f"{name}.json"
@@ -309,8 +313,8 @@ class Storage:
 
     # --- policies --------------------------------------------------------------------------
 
-    def _policy_path(self, name: str) -> Path:
-        return self.policies_dir / f"{check_name(name, 'policy')}.npz"
+    def _policy_path(self, name: str, *, to_read: bool = False) -> Path:
+        return self.policies_dir / f"{check_name(name, 'policy', to_read=to_read)}.npz"
 
     def list_policies(self) -> list[PolicyEntry]:
         paths = _named_files(self.policies_dir, ".npz")
@@ -320,7 +324,7 @@ class Storage:
         return [self._policy_entry(p) for p in paths]
 
     def find_policy(self, name: str) -> Path:
-        path = self._policy_path(name)
+        path = self._policy_path(name, to_read=True)
         if not path.is_file():
             raise NotFound(f"policy {name!r}: no such policy (GET /api/policies lists them)")
         return path
@@ -399,7 +403,7 @@ class Storage:
         return [self._run_entry(p) for p in folders]
 
     def read_run(self, name: str) -> RunDetail:
-        folder = self.runs_dir / check_name(name, "run")
+        folder = self.runs_dir / check_name(name, "run", to_read=True)
         if not folder.is_dir():
             raise NotFound(f"run {name!r}: no such training run (GET /api/runs lists them)")
         problems: list[str] = []

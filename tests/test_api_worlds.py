@@ -114,6 +114,9 @@ def test_names_taken_or_reserved(client: TestClient) -> None:
     assert again.status_code == 409 and "exists already" in again.json()["detail"]
     schema = client.post("/api/worlds", json=world_json("schema"))
     assert schema.status_code == 409 and "reserved" in schema.json()["detail"]
+    for path in ("/api/worlds/con", "/api/policies/nul", "/api/runs/com1"):
+        read = client.get(path)  # no file can have the name: not there, not a conflict
+        assert read.status_code == 404 and "reserved" in read.json()["detail"], read.text
 
 
 def test_schema_is_the_committed_one(client: TestClient) -> None:

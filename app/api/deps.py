@@ -114,7 +114,7 @@ WriteAccess = Depends(require_write_access)
 """Put into a write route's ``dependencies=[...]``."""
 
 
-def name_check(kind: str, stored_as: str = "") -> Callable[[str], str]:
+def name_check(kind: str, stored_as: str = "") -> Callable[[Request, str], str]:
     """The dependency of a ``{name}`` path parameter of ``kind`` (world, policy, run), for
     ``Annotated[str, Depends(name_check(kind))]``: documented with the safe-name pattern and
     checked by :func:`app.storage.check_name` before any body is read."""
@@ -122,7 +122,8 @@ def name_check(kind: str, stored_as: str = "") -> Callable[[str], str]:
     described = Path(description=f"A {kind} name: lower-case letters, digits, '-' and '_', 1 "
                      f"to 64 characters{note}.", json_schema_extra={"pattern": NAME_PATTERN})
 
-    def checked(name: str = described) -> str:
-        return check_name(name, kind)
+    def checked(request: Request, name: str = described) -> str:
+        # a reserved name is a conflict for a write, and not there for a read or a delete
+        return check_name(name, kind, to_read=request.method in ("GET", "HEAD", "DELETE"))
 
     return checked
