@@ -4,6 +4,7 @@ depend on viser or on the machine's speed beyond "painting takes this long"."""
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from collections import Counter
@@ -144,3 +145,54 @@ def test_sessions_of_one_clock_share_it() -> None:
     finally:
         for session in sessions:
             session.close()
+
+
+def _status_times(rate: float, seconds: float) -> list[float]:
+    """When a session playing at 50 steps/s under a fixed clock of ``rate`` frames/s set its
+    panel's status text (a real SessionView on a viser server)."""
+    import contextlib
+    import io
+
+    import viser
+
+    from app.web.view import InfoPanel, SessionView
+    from sim.config import SimConfig
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    times: list[float] = []
+    world = load_world_view("office")
+    view = SessionView(server.scene, server.gui, world, SimConfig(), server.atomic)
+    original = InfoPanel._set
+
+    def recording(panel: InfoPanel, key: str, handle: object, content: str) -> None:
+        if key == "status":
+            times.append(time.monotonic())
+        original(panel, key, handle, content)
+
+    session = Session("t", world, publish=view.publish,
+                      clock=FrameClock(rate, adaptive=False))
+    try:
+        InfoPanel._set = recording  # type: ignore[method-assign]
+        session.start()
+        session.send(SetSpeed(50.0))
+        session.send(Play()).result(10)
+        time.sleep(0.5)  # after the commanded frames of the start
+        start = len(times)
+        time.sleep(seconds)
+        return times[start:]
+    finally:
+        InfoPanel._set = original  # type: ignore[method-assign]
+        session.close()
+        server.stop()
+
+
+def test_the_panel_text_thins_out_when_the_frame_rate_is_reduced() -> None:
+    """At 10 frames/s (a busy server) the text changed every frame, a tenth of each frame's
+    server time; now every third frame at most, and at 30 frames/s still 10 times a second."""
+    slow = _status_times(10.0, 2.0)
+    assert len(slow) >= 2
+    assert min(b - a for a, b in itertools.pairwise(slow)) >= 0.28, slow
+    fast = _status_times(30.0, 2.0)
+    assert min(b - a for a, b in itertools.pairwise(fast)) >= 0.095, fast
+    assert len(fast) >= 10  # ~20 in 2 s on an idle machine

@@ -30,6 +30,11 @@ from sim.config import SimConfig
 
 TEXT_RATE = 10.0
 """Times a second the panel's text follows a playing session (commands show at once)."""
+TEXT_FRAMES = 3
+"""... and at most every this many frames: when the server is short of time and the frame
+clock lowers every tab's rate, the text thins out before the scene does (at 30 frames/s the
+two limits are the same; at 12 the text changes 4 times a second). 40 tabs on one process,
+six alternating pairs: 10 % less server time a frame (docs/web.md)."""
 
 
 def _no_lap(_: str) -> None:
@@ -145,8 +150,9 @@ class InfoPanel(TrainingListener):
 
     def show(self, frame: Frame, costs: FrameCosts | None = None) -> None:
         """The panel's text for ``frame``: at once after a command (what a person did shows
-        in the same frame), else at most :data:`TEXT_RATE` times a second (the text of a
-        playing session changes every frame, faster than anyone reads)."""
+        in the same frame), else at most :data:`TEXT_RATE` times a second and every
+        :data:`TEXT_FRAMES` frames (the text of a playing session changes every frame, faster
+        than anyone reads)."""
         lap = costs.lap if costs is not None else _no_lap
         state = frame.state
         if frame.world is not self._world:
@@ -157,7 +163,8 @@ class InfoPanel(TrainingListener):
             self._answers += 1
             self.answer.content = answer_html(self._answers)
         now = time.monotonic()
-        if not frame.commanded and now - self._text_time < 1.0 / TEXT_RATE:
+        interval = max(1.0 / TEXT_RATE, TEXT_FRAMES / max(frame.rate, 1.0))
+        if not frame.commanded and now - self._text_time < interval:
             return
         self._text_time = now
         self._set("status", self.status, status_html(state))
