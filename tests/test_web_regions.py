@@ -54,3 +54,30 @@ def test_every_region_is_drawn_once_in_the_colour_psi_r_gives_it(
     view.set_visible(True, labels=True)
     assert [mesh.visible for mesh in view._groups.values()] == [
         bool(members) for members in view.drawn().values()]
+
+
+@pytest.mark.parametrize("variant", ["eq1", "split"])
+@pytest.mark.parametrize(("box", "near_depth"), [(0.25, DEFAULT_NEAR_DEPTH), (0.25, 0.25),
+                                                 (0.25, 0.75), (0.15, 0.4), (0.4, 0.3)])
+def test_region_labels_are_printed_inside_their_regions_and_never_overlap(
+        scene: viser.SceneApi, variant: Variant, box: float, near_depth: float) -> None:
+    """Screen-sized labels piled up into one blot when the world was seen from afar; printed
+    on the floor they zoom with their regions, so they must fit them: each label's box inside
+    the part of its region that is drawn (a ring region less the near regions over it)."""
+    view = RegionsView(scene, variant, box_half_size=box, near_depth=near_depth)
+    shapes = {r.name: shapely.Polygon(r.as_array()) for r in regions(variant, view.config)}
+    near_area = shapely.union_all([shapes[n] for n in NEAR if n in shapes])
+    labels = [n for n in view._nodes if isinstance(n, viser.LabelHandle)]
+    assert sorted(label.text for label in labels) == sorted(shapes)
+    boxes = {}
+    for label in labels:
+        assert label.font_size_mode == "scene"
+        height = label.font_scene_height
+        x, y = label.position[:2]
+        half_w, half_h = height * (0.62 * len(label.text) + 0.4) / 2, height * 1.3 / 2
+        boxes[label.text] = shapely.box(x - half_w, y - half_h, x + half_w, y + half_h)
+        area = shapes[label.text] if label.text in NEAR else shapes[label.text] - near_area
+        assert area.buffer(1e-6).contains(boxes[label.text]), label.text
+        assert height >= 0.04, label.text  # still legible when zoomed in
+    assert not any(a.intersects(b) for i, a in enumerate(boxes.values())
+                   for b in list(boxes.values())[i + 1:])

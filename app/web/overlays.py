@@ -38,6 +38,15 @@ PIECE_COLOUR = (25, 25, 25)
 NOTHING_COLOUR = (175, 175, 175)
 DROPPED_COLOUR = (60, 60, 60)
 DISPLAY_EXTENT = 1.6  # m: ring regions drawn cut here (they reach the 4 m line range)
+_LABEL_HEIGHT = {True: 0.14, False: 0.2}
+"""Greatest height of a region's label in metres (near regions, ring regions). Labels are
+printed on the floor like a map's: they zoom with their regions, so they never pile up when
+the world is seen from afar (screen-sized ones did, into one unreadable blot). At the fit of
+``office`` in a 1024 x 700 window they are 7 and 9 pixels high, as the screen-sized ones were;
+:func:`label_places` makes one smaller where its region is too small to hold it."""
+_LABEL_SHAPE = (0.62, 0.4, 1.3)
+"""A label's box for a height h: (0.62 * characters + 0.4) h wide, 1.3 h high (the glyphs'
+advance and the background's padding of viser 1.1.1's labels, measured on screenshots)."""
 RING_OFF, RING_ON = ((150, 160, 185), 0.05), ((40, 110, 220), 0.22)
 NEAR_OFF, NEAR_ON = ((246, 193, 119), 0.12), ((235, 120, 0), 0.6)
 EDGE_OFF, EDGE_ON = (170, 170, 190), (210, 30, 30)
@@ -107,6 +116,37 @@ class PerceptionView:
         lap("rays")
 
 
+def label_places(variant: Variant, config: RegionConfig
+                 ) -> dict[str, tuple[tuple[float, float], float, bool]]:
+    """Where each region's label goes and how high it is: ``{name: ((x, y), height, near)}``.
+    A label sits at the point of its region farthest from the region's edges, where a ring
+    region's area is what the near regions leave of it (they are drawn over it), at the
+    greatest height up to :data:`_LABEL_HEIGHT` whose box (:data:`_LABEL_SHAPE`) lies inside
+    that area: no two labels overlap, whatever the robot's size and the near depth."""
+    import shapely
+    from shapely.ops import polylabel
+
+    shapes = {r.name: (shapely.Polygon(r.as_array()), r.kind == "near")
+              for r in regions(variant, config)}
+    near_area = shapely.union_all([shape for shape, near in shapes.values() if near])
+    advance, padding, tall = _LABEL_SHAPE
+    places = {}
+    for name, (shape, near) in shapes.items():
+        area = shape if near else shape.difference(near_area)
+        if area.geom_type == "MultiPolygon":  # the largest part holds the label
+            area = max(area.geoms, key=lambda g: g.area)
+        centre = polylabel(area, tolerance=0.005)
+        x, y = centre.x, centre.y
+        height = _LABEL_HEIGHT[near]
+        for _ in range(12):  # a smaller label until its box fits (at most 12 steps of 15 %)
+            half_w, half_h = height * (advance * len(name) + padding) / 2, height * tall / 2
+            if area.contains(shapely.box(x - half_w, y - half_h, x + half_w, y + half_h)):
+                break
+            height *= 0.85
+        places[name] = ((float(x), float(y)), float(height), near)
+    return places
+
+
 def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
     """Regions lit by psi_r (near regions by tau, both regions of each tau' pair) and the
     tau' bits that are on (= boundaries to highlight)."""
@@ -157,11 +197,10 @@ class RegionsView:
             near = region.kind == "near"
             self._shapes[region.name], _ = polygon_mesh(region.as_array(),
                                                         _NEAR_Z if near else _RING_Z)
-            centre = region.as_array().mean(axis=0)
+        for name, ((x, y), height, _near) in label_places(variant, self._config).items():
             self._nodes.append(self._scene.add_label(
-                f"/live/robot/rlpr/label/{region.name}", region.name,
-                position=(float(centre[0]), float(centre[1]), 0.06),
-                font_screen_scale=0.6 if near else 0.75, anchor="center-center",
+                f"/live/robot/rlpr/label/{name}", name, position=(x, y, 0.06),
+                font_size_mode="scene", font_scene_height=height, anchor="center-center",
                 visible=self.visible and self.labels))
         for near in (False, True):
             names = self._kinds[near] = tuple(n for n in self._shapes if (n in NEAR) is near)
