@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import shapely
+import shapely.affinity
 import viser
 
 from app.web.overlays import NEAR_OFF, NEAR_ON, RING_OFF, RING_ON, RegionsView, lit_regions
@@ -58,26 +59,39 @@ def test_every_region_is_drawn_once_in_the_colour_psi_r_gives_it(
 
 @pytest.mark.parametrize("variant", ["eq1", "split"])
 @pytest.mark.parametrize(("box", "near_depth"), [(0.25, DEFAULT_NEAR_DEPTH), (0.25, 0.25),
-                                                 (0.25, 0.75), (0.15, 0.4), (0.4, 0.3)])
-def test_region_labels_are_printed_inside_their_regions_and_never_overlap(
+                                                 (0.25, 0.75), (0.15, 0.4), (0.4, 0.3),
+                                                 (0.05, 0.5)])
+def test_region_labels_sit_in_their_regions_and_never_overlap_at_any_heading(
         scene: viser.SceneApi, variant: Variant, box: float, near_depth: float) -> None:
-    """Screen-sized labels piled up into one blot when the world was seen from afar; printed
-    on the floor they zoom with their regions, so they must fit them: each label's box inside
-    the part of its region that is drawn (a ring region less the near regions over it)."""
+    """Screen-sized labels piled up into one blot when the world was seen from afar. Scene-
+    sized, they zoom with their regions; viser draws them facing the camera while the
+    regions turn with the robot, so in the robot's frame a label's box turns: at no heading
+    may two boxes meet. Each label sits inside the part of its region that is drawn."""
     view = RegionsView(scene, variant, box_half_size=box, near_depth=near_depth)
     shapes = {r.name: shapely.Polygon(r.as_array()) for r in regions(variant, view.config)}
     near_area = shapely.union_all([shapes[n] for n in NEAR if n in shapes])
     labels = [n for n in view._nodes if isinstance(n, viser.LabelHandle)]
     assert sorted(label.text for label in labels) == sorted(shapes)
-    boxes = {}
     for label in labels:
         assert label.font_size_mode == "scene"
-        height = label.font_scene_height
-        x, y = label.position[:2]
-        half_w, half_h = height * (0.62 * len(label.text) + 0.4) / 2, height * 1.3 / 2
-        boxes[label.text] = shapely.box(x - half_w, y - half_h, x + half_w, y + half_h)
         area = shapes[label.text] if label.text in NEAR else shapes[label.text] - near_area
-        assert area.buffer(1e-6).contains(boxes[label.text]), label.text
-        assert height >= 0.04, label.text  # still legible when zoomed in
-    assert not any(a.intersects(b) for i, a in enumerate(boxes.values())
-                   for b in list(boxes.values())[i + 1:])
+        assert area.contains(shapely.Point(label.position[:2])), label.text
+    for heading in np.linspace(0.0, np.pi, 13):
+        boxes = []
+        for label in labels:  # the background of viser 1.1.1's label, at the widest fonts
+            size, (x, y) = label.font_scene_height, label.position[:2]
+            half_w, half_h = size * (0.62 * len(label.text) + 0.3) / 2, size * 1.6 / 2
+            boxes.append(shapely.affinity.rotate(
+                shapely.box(x - half_w, y - half_h, x + half_w, y + half_h), heading,
+                origin=(x, y), use_radians=True))
+        assert not any(a.intersects(b) for i, a in enumerate(boxes) for b in boxes[i + 1:]), \
+            heading
+
+
+@pytest.mark.parametrize("variant", ["eq1", "split"])
+def test_region_labels_keep_their_full_size_under_the_default_reading(
+        scene: viser.SceneApi, variant: Variant) -> None:
+    """7 and 9 pixels at the fit of office: smaller would not be legible there."""
+    view = RegionsView(scene, variant, box_half_size=0.25, near_depth=DEFAULT_NEAR_DEPTH)
+    sizes = {n.text: n.font_scene_height for n in view._nodes if isinstance(n, viser.LabelHandle)}
+    assert sizes == {name: pytest.approx(0.14 if name in NEAR else 0.2) for name in sizes}

@@ -14,6 +14,7 @@ Every update sends only what changed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Literal
 
@@ -39,14 +40,14 @@ NOTHING_COLOUR = (175, 175, 175)
 DROPPED_COLOUR = (60, 60, 60)
 DISPLAY_EXTENT = 1.6  # m: ring regions drawn cut here (they reach the 4 m line range)
 _LABEL_HEIGHT = {True: 0.14, False: 0.2}
-"""Greatest height of a region's label in metres (near regions, ring regions). Labels are
-printed on the floor like a map's: they zoom with their regions, so they never pile up when
-the world is seen from afar (screen-sized ones did, into one unreadable blot). At the fit of
-``office`` in a 1024 x 700 window they are 7 and 9 pixels high, as the screen-sized ones were;
-:func:`label_places` makes one smaller where its region is too small to hold it."""
-_LABEL_SHAPE = (0.62, 0.4, 1.3)
-"""A label's box for a height h: (0.62 * characters + 0.4) h wide, 1.3 h high (the glyphs'
-advance and the background's padding of viser 1.1.1's labels, measured on screenshots)."""
+"""Greatest font size of a region's label in metres (near regions, ring regions). The labels
+are scene-sized (viser's ``font_size_mode="scene"``): they zoom with their regions, so they
+never pile up when the world is seen from afar (screen-sized ones did, into one unreadable
+blot). At the fit of ``office`` in a 1024 x 700 window these are 7 and 9 pixels, what the
+screen-sized ones were; :func:`label_places` makes labels smaller where they would overlap."""
+_LABEL_SHAPE = (0.62, 0.3, 1.6)
+"""A label's box for a font size h: (0.62 * characters + 0.3) h wide, 1.6 h high (viser
+1.1.1's glyph advance, and its background: 1.2 line heights of 1.15-1.33 font sizes)."""
 RING_OFF, RING_ON = ((150, 160, 185), 0.05), ((40, 110, 220), 0.22)
 NEAR_OFF, NEAR_ON = ((246, 193, 119), 0.12), ((235, 120, 0), 0.6)
 EDGE_OFF, EDGE_ON = (170, 170, 190), (210, 30, 30)
@@ -118,11 +119,14 @@ class PerceptionView:
 
 def label_places(variant: Variant, config: RegionConfig
                  ) -> dict[str, tuple[tuple[float, float], float, bool]]:
-    """Where each region's label goes and how high it is: ``{name: ((x, y), height, near)}``.
-    A label sits at the point of its region farthest from the region's edges, where a ring
-    region's area is what the near regions leave of it (they are drawn over it), at the
-    greatest height up to :data:`_LABEL_HEIGHT` whose box (:data:`_LABEL_SHAPE`) lies inside
-    that area: no two labels overlap, whatever the robot's size and the near depth."""
+    """Where each region's label goes and its font size: ``{name: ((x, y), size, near)}``.
+
+    A label sits at the point of its region farthest from the region's edges (a ring region's
+    area being what the near regions drawn over it leave). viser's labels face the camera
+    while the regions turn with the robot, so a label covers, over all headings, the disc
+    its box sweeps (half its diagonal around its point); the sizes are the greatest up to
+    :data:`_LABEL_HEIGHT` with no two such discs overlapping: no two labels overlap, at any
+    heading, robot size, near depth and variant."""
     import shapely
     from shapely.ops import polylabel
 
@@ -130,21 +134,30 @@ def label_places(variant: Variant, config: RegionConfig
               for r in regions(variant, config)}
     near_area = shapely.union_all([shape for shape, near in shapes.values() if near])
     advance, padding, tall = _LABEL_SHAPE
-    places = {}
+    points, sizes, radius = {}, {}, {}  # radius: the swept disc's, per unit of font size
     for name, (shape, near) in shapes.items():
         area = shape if near else shape.difference(near_area)
         if area.geom_type == "MultiPolygon":  # the largest part holds the label
             area = max(area.geoms, key=lambda g: g.area)
-        centre = polylabel(area, tolerance=0.005)
-        x, y = centre.x, centre.y
-        height = _LABEL_HEIGHT[near]
-        for _ in range(12):  # a smaller label until its box fits (at most 12 steps of 15 %)
-            half_w, half_h = height * (advance * len(name) + padding) / 2, height * tall / 2
-            if area.contains(shapely.box(x - half_w, y - half_h, x + half_w, y + half_h)):
-                break
-            height *= 0.85
-        places[name] = ((float(x), float(y)), float(height), near)
-    return places
+        point = polylabel(area, tolerance=0.005)
+        points[name] = np.array([point.x, point.y])
+        sizes[name] = _LABEL_HEIGHT[near]
+        radius[name] = math.hypot(advance * len(name) + padding, tall) / 2
+    names = list(shapes)
+    for _ in range(50):  # shrink each pair that overlaps to touching, until none does
+        shrunk = False
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                gap = float(np.linalg.norm(points[a] - points[b]))
+                reach = sizes[a] * radius[a] + sizes[b] * radius[b]
+                if reach > gap * (1 + 1e-9):
+                    sizes[a] *= gap / reach
+                    sizes[b] *= gap / reach
+                    shrunk = True
+        if not shrunk:
+            break
+    return {name: ((float(points[name][0]), float(points[name][1])), float(sizes[name]),
+                   shapes[name][1]) for name in names}
 
 
 def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
