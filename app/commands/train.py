@@ -142,7 +142,9 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
     from rlpr.training import new_state
 
     state = new_state(config, world)
-    refuse_folders(out, RESULT_FILES)  # before --force removes anything of the old run
+    # found only at the end, a run's files were half-written; checked before --force
+    # removes anything of the old run
+    refuse_folders(out, RESULT_FILES)
     if not args.resume:
         _refuse_to_replace(out, force=args.force)
     else:
@@ -159,7 +161,7 @@ def _prepared_state(args: argparse.Namespace, world: Any, config: Any, out: Path
         init_from = Path(recorded) if recorded else None
     if init_from is not None:
         _apply_init(state, init_from, resumed=args.resume)
-    make_out_dir(out, RESULT_FILES)  # found only at the end, a run's files were half-written
+    make_out_dir(out)  # its result files were checked above
     runs.write_config(out, state, init_from=str(init_from) if init_from else None)
     return state
 

@@ -30,7 +30,15 @@ from app.web.scene import (
     polygon_mesh,
     segments_3d,
 )
-from rlpr.regions import NEAR, RegionConfig, Variant, boundary_segments, regions, tau_prime_pairs
+from rlpr.regions import (
+    NEAR,
+    Region,
+    RegionConfig,
+    Variant,
+    boundary_segments,
+    regions,
+    tau_prime_pairs,
+)
 from sim.simulator import Observation
 
 _LINES_Z, _RAYS_Z, _RING_Z, _NEAR_Z, _EDGE_Z, _MAP_Z, _HEAT_Z = (
@@ -117,9 +125,8 @@ class PerceptionView:
         lap("rays")
 
 
-def label_places(variant: Variant, config: RegionConfig
-                 ) -> dict[str, tuple[tuple[float, float], float, bool]]:
-    """Where each region's label goes and its font size: ``{name: ((x, y), size, near)}``.
+def label_places(found: list[Region]) -> dict[str, tuple[tuple[float, float], float]]:
+    """Where the label of each of ``found`` goes and its font size: ``{name: ((x, y), size)}``.
 
     A label sits at the point of its region farthest from the region's edges (a ring region's
     area being what the near regions drawn over it leave). viser's labels face the camera
@@ -130,8 +137,7 @@ def label_places(variant: Variant, config: RegionConfig
     import shapely
     from shapely.ops import polylabel
 
-    shapes = {r.name: (shapely.Polygon(r.as_array()), r.kind == "near")
-              for r in regions(variant, config)}
+    shapes = {r.name: (shapely.Polygon(r.as_array()), r.kind == "near") for r in found}
     near_area = shapely.union_all([shape for shape, near in shapes.values() if near])
     advance, padding, tall = _LABEL_SHAPE
     points, sizes, radius = {}, {}, {}  # radius: the swept disc's, per unit of font size
@@ -156,8 +162,8 @@ def label_places(variant: Variant, config: RegionConfig
                     shrunk = True
         if not shrunk:
             break
-    return {name: ((float(points[name][0]), float(points[name][1])), float(sizes[name]),
-                   shapes[name][1]) for name in names}
+    return {name: ((float(points[name][0]), float(points[name][1])), float(sizes[name]))
+            for name in names}
 
 
 def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
@@ -206,11 +212,12 @@ class RegionsView:
         self._cache = {}
         self._lit, self._edges_on = None, None
         self.variant = variant
-        for region in regions(variant, self._config):
+        found = regions(variant, self._config)
+        for region in found:
             near = region.kind == "near"
             self._shapes[region.name], _ = polygon_mesh(region.as_array(),
                                                         _NEAR_Z if near else _RING_Z)
-        for name, ((x, y), height, _near) in label_places(variant, self._config).items():
+        for name, ((x, y), height) in label_places(found).items():
             self._nodes.append(self._scene.add_label(
                 f"/live/robot/rlpr/label/{name}", name, position=(x, y, 0.06),
                 font_size_mode="scene", font_scene_height=height, anchor="center-center",
