@@ -1,7 +1,10 @@
 """The ``rlpr-lab`` command: a thin layer that parses arguments and calls sim/ and rlpr/.
 
 Each command group lives in ``app/commands/<group>.py`` and exposes ``register(subparsers)``,
-adding its parsers with ``set_defaults(run=<function(args) -> int>)``.
+adding its parsers with ``set_defaults(run=<function(args) -> int>)``. Packages above ``app``
+add groups of their own through the entry-point group :data:`PLUGIN_GROUP` (``rlpr-lab
+bench`` is ``bench.command``'s): the CLI finds them at run time and never imports them by name,
+so nothing in ``app`` depends on what sits above it.
 """
 
 from __future__ import annotations
@@ -10,11 +13,14 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
 
 from app.errors import UserError, printable
 
-COMMAND_MODULES = ("world", "demo", "lesson", "bench", "train", "evaluate", "transfer", "serve",
+COMMAND_MODULES = ("world", "demo", "lesson", "train", "evaluate", "transfer", "serve",
                    "reproduce", "readings")
+PLUGIN_GROUP = "rlpr_lab.commands"
+"""Entry points of command groups from other packages: each names a ``register(subparsers)``."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # that command group is not built yet
             raise
         module.register(subparsers)
+    for plugin in sorted(entry_points(group=PLUGIN_GROUP), key=lambda point: point.name):
+        plugin.load()(subparsers)
     return parser
 
 

@@ -1,4 +1,4 @@
-// Inlined at the top of viser's client page by app/web/viewer.py, before viser's own script.
+// Inlined at the top of viser's client page by app/web/server/viewer.py, before viser's own script.
 // Five changes to how viser's canvas is drawn, all for software WebGL (SwiftShader, llvmpipe:
 // no GPU, as in the browser tests, in virtual machines and on many classroom machines), where
 // every pixel of every frame is computed on the CPU (docs/web.md, "What a frame costs in the
@@ -31,7 +31,7 @@
 //    frame, then took a frame of its own. Now, from a value typed or ticked in the panel (an
 //    "input" event) or a click on a button, until the batch that answers it arrives (the
 //    server marks every frame that answers a command: a hidden element whose HTML carries
-//    data-rlpr-answer, app.web.view), the page draws no frame, for at most ANSWER_WAIT_MS
+//    data-rlpr-answer, app.web.panel.view), the page draws no frame, for at most ANSWER_WAIT_MS
 //    (100 ms); scene messages that arrive meanwhile are applied, and drawn with the answer,
 //    which is always drawn before a frame is held again. A playing scene skips a frame or so
 //    per input. Dragging a slider's handle (pointer events, not "input") is drawn as before.

@@ -23,8 +23,8 @@ from playwright.sync_api import (
 )
 
 from app.web import WebSettings
-from app.web.live import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
-from app.web.session import Session
+from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
+from app.web.session.session import Session
 
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 CONNECT_TIMEOUT_MS = 60_000

@@ -15,7 +15,7 @@ import pytest
 from playwright.sync_api import BrowserContext, Page, Playwright, sync_playwright
 
 from app.web import WebSettings
-from app.web.live import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
+from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
 
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 VIEWPORT = {"width": 1024, "height": 700}

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from app.cli import main
-from app.commands.bench import BENCHMARKS
+from bench.command import BENCHMARKS
 
 KEYS = {"sim_steps_per_s", "sim_noisy_steps_per_s", "reference_steps_per_s", "reference_ratio",
         "env_steps_per_s", "train_steps_per_s", "train_40k_seconds_extrapolated"}
@@ -66,7 +66,7 @@ def test_web_parts_without_the_test_extras_say_what_to_install(
 
 
 def test_the_host_share_is_the_stolen_part_of_the_ticks_between_the_readings() -> None:
-    from sim.benchmark import MachineWatch
+    from bench.simulator import MachineWatch
 
     watch = MachineWatch(pace_before=1.0, ticks_before=(1_000, 40), ticks_after=(1_400, 140))
     assert watch.steal_share == 0.25  # 100 of the 400 ticks in between
@@ -76,7 +76,7 @@ def test_the_host_share_is_the_stolen_part_of_the_ticks_between_the_readings() -
 def test_a_viewer_whose_connection_fails_says_why_instead_of_counting_nothing_silently() -> None:
     import asyncio
 
-    from app.web.bench_clients import Viewer, free_port
+    from bench.clients import Viewer, free_port
 
     viewer = Viewer()
     asyncio.run(viewer.run(f"http://127.0.0.1:{free_port()}/", asyncio.Event()))

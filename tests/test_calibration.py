@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from rlpr.experiments.calibration.atlas import write_atlas
-from rlpr.experiments.calibration.design import (
+from repro.calibration.atlas import write_atlas
+from repro.calibration.design import (
     BASE,
     OAT_LEVELS,
     combined_readings,
@@ -19,8 +19,8 @@ from rlpr.experiments.calibration.design import (
     random_design,
     screen_design,
 )
-from rlpr.experiments.calibration.study import QUICK, Claims, run_study
-from rlpr.experiments.sweep import open_executor
+from repro.calibration.study import QUICK, Claims, run_study
+from repro.sweep import open_executor
 from rlpr.readings import (
     DEFAULT_READING,
     FIRST_GUESS,

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.demo_policies import (
+from repro.demo_policies import (
     DEMOS_DIR,
     MAX_TOTAL_BYTES,
     SPECS,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rlpr.diagnostics import psi_r_reliability
+from repro.diagnostics import psi_r_reliability
 from sim.config import SimConfig
 from sim.loading import load_world
 

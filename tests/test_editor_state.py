@@ -1,4 +1,4 @@
-"""The world editor's logic (app/web/editor_state.py, editor_problems.py): every operation,
+"""The world editor's logic (app/web/editor/state.py, editor_problems.py): every operation,
 undo and redo, unique landmark ids, snapping and joining, validation mapped to causes, and that
 a world built with the operations validates, is reachable and trains."""
 
@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from app.web.editor_problems import Cause, cause_of, highlights
-from app.web.editor_state import (
+from app.web.editor.problems import Cause, cause_of, highlights
+from app.web.editor.state import (
     DEFAULT_CANVAS,
     JOIN_RADIUS,
     Draft,

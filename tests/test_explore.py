@@ -1,6 +1,6 @@
 """Exploring by hand: placing the robot senses there without a step or an update, frozen
 noise gives the same scan again, a person's actions are the simulator's noisy actions and
-learn only when asked (sim/placement.py, rlpr/explore.py)."""
+learn only when asked (sim/placement.py, app/web/session/exploring_agent.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from rlpr.explore import ExploringAgent
+from app.web.session.exploring_agent import ExploringAgent
 from rlpr.kernels import rlpr_code
 from rlpr.qlambda import LearnConfig
 from sim.config import COLLISION, RUNNING, SimConfig

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rlpr.experiments.figures import band, pyplot, save_both
+from repro.experiments.figures import band, pyplot, save_both
 
 
 def _figure() -> object:

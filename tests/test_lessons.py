@@ -1,6 +1,6 @@
 """Lessons are data: every shipped lesson file loads, a broken one gets a message naming the
 file and the field, and what each step promises (bits, lit regions) holds once the step is
-set up on a real session (app.web.stage). The browser test checks the same on screen."""
+set up on a real session (app.web.teaching.stage). The browser test checks the same on screen."""
 
 from __future__ import annotations
 
@@ -10,10 +10,14 @@ from pathlib import Path
 import pytest
 
 from app.storage import Storage
-from app.web.controller import SessionController, TrainingListener
-from app.web.jobs import JobPool
-from app.web.learner import Learner
-from app.web.lessons import (
+from app.web.panel.controller import SessionController, TrainingListener
+from app.web.scene.overlays import lit_regions
+from app.web.session.job_pool import JobPool
+from app.web.session.learner import Learner
+from app.web.session.session import Session
+from app.web.session.setup import Setup, Views
+from app.web.session.world_view import all_world_names, load_world_view
+from app.web.teaching.lessons import (
     LESSONS_DIR,
     Lesson,
     LessonError,
@@ -21,11 +25,7 @@ from app.web.lessons import (
     load_lessons,
     parse_lesson,
 )
-from app.web.overlays import lit_regions
-from app.web.session import Session
-from app.web.setup import Setup, Views
-from app.web.stage import Stage, demo_policy_names
-from app.web.worlds import all_world_names, load_world_view
+from app.web.teaching.stage import Stage, demo_policy_names
 from sim.config import SimConfig
 
 TIMEOUT = 30.0

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rlpr.live import LiveAgent
+from app.web.session.live_agent import LiveAgent
 from rlpr.qlambda import LearnConfig, choose, epsilon_greedy, greedy
 from rlpr.training import TrainConfig, _Runner, new_state
 from sim.config import COLLISION, GOAL, RUNNING, SimConfig

@@ -15,12 +15,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.web.commands import Step
-from app.web.learner import Learner
-from app.web.session import Session
-from app.web.worlds import load_world_view
-from rlpr.explore import ExploringAgent
-from rlpr.live import MAX_BURST, LiveAgent, StepInfo
+from app.web.session.exploring_agent import ExploringAgent
+from app.web.session.inbox import Step
+from app.web.session.learner import Learner
+from app.web.session.live_agent import MAX_BURST, LiveAgent, StepInfo
+from app.web.session.session import Session
+from app.web.session.world_view import load_world_view
 from rlpr.qlambda import LearnConfig
 from sim.config import RUNNING, SimConfig
 from sim.loading import load_world

@@ -7,9 +7,9 @@ import dataclasses
 
 import numpy as np
 
-from rlpr.diagnostics import Reliability
-from rlpr.experiments.data import Stat
-from rlpr.experiments.report import causes, measured
+from repro.data import Stat
+from repro.diagnostics import Reliability
+from repro.report import causes, measured
 from rlpr.readings import FIRST_GUESS
 from sim.config import SimConfig
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.experiments import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
-from rlpr.experiments.configs import checkpoint_episodes
-from rlpr.experiments.data import Stat, smooth
-from rlpr.experiments.sweep import job_key
-from rlpr.experiments.worlds import TARGETS
+from repro import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
+from repro.configs import checkpoint_episodes
+from repro.data import Stat, smooth
+from repro.experiment_worlds import TARGETS
+from repro.sweep import job_key
 from rlpr.readings import DEFAULT_READING, get_reading
 
 

@@ -11,8 +11,8 @@ import pytest
 
 import rlpr.readings
 from app.cli import main
-from rlpr.experiments import FULL, QUICK, jobs_for, plans
-from rlpr.experiments.configs import RunConfig, SimSettings
+from repro import FULL, QUICK, jobs_for, plans
+from repro.configs import RunConfig, SimSettings
 from rlpr.readings import DEFAULT_READING, FIRST_GUESS, READINGS, Reading, get_reading
 from sim.config import SimConfig
 

@@ -25,10 +25,10 @@ import app.storage as storage_module
 from app.cli import main
 from app.storage import Storage
 from app.web import WebSettings, create_app
-from app.web.controller import SessionController, TrainingListener
-from app.web.jobs import JobPool
-from app.web.session import Session, Step
-from app.web.worlds import load_world_view
+from app.web.panel.controller import SessionController, TrainingListener
+from app.web.session.job_pool import JobPool
+from app.web.session.session import Session, Step
+from app.web.session.world_view import load_world_view
 from rlpr.policy import policy_bytes
 from rlpr.qtable import table_from_rows
 from rlpr.regions import num_bits
@@ -332,7 +332,7 @@ def test_a_policy_whose_meta_says_another_width_is_refused_before_loading(
         arrays = {key: data[key] for key in data.files}
     arrays["meta"] = np.array(json.dumps(meta))
     np.savez(path, **arrays)  # an edited file: meta says another width
-    import app.web.controller as controller_module
+    import app.web.panel.controller as controller_module
 
     def never(*_: Any) -> None:
         raise AssertionError("should not be loaded")
@@ -402,13 +402,13 @@ def test_health_shows_no_filesystem_path(live: TestClient, tmp_path: Path) -> No
 
 def test_first_line_lives_in_one_place() -> None:
     import app.commands.evaluate
-    import app.web.actions
+    import app.web.panel.actions
     from app.errors import first_line
 
     assert first_line(ValueError("one\ntwo")) == "one"
     assert first_line(ValueError("")) == "ValueError"
     assert not hasattr(app.commands.evaluate, "_first_line")
-    assert not hasattr(app.web.actions, "_first_line")
+    assert not hasattr(app.web.panel.actions, "_first_line")
 
 
 def test_serve_prints_the_viewer_url_with_its_token(

@@ -13,7 +13,7 @@ from pathlib import Path
 import httpx
 
 from app.commands.serve import auto_workers
-from app.web.bench_clients import process_tree
+from bench.clients import process_tree
 
 
 def _free_port() -> int:

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from rlpr.experiments import QUICK, jobs_for, plans
-from rlpr.experiments.jobs import train_job
-from rlpr.experiments.sweep import Job, SweepError, job_dir, open_executor, run_sweep
-from rlpr.experiments.worlds import TARGETS
+from repro import QUICK, jobs_for, plans
+from repro.experiment_worlds import TARGETS
+from repro.jobs import train_job
+from repro.sweep import Job, SweepError, job_dir, open_executor, run_sweep
 
 TINY = replace(QUICK, name="tiny", episodes=300, checkpoints=3, conf_every=100, eval_runs=3,
                eval_steps=60)

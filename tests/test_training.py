@@ -260,7 +260,7 @@ def test_grlpr_learns_the_office_task_far_better_than_a_random_policy() -> None:
 
 def test_benchmark_labels_a_quick_measurement_as_extrapolated(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    from rlpr import benchmark
+    from bench import training as benchmark
 
     monkeypatch.setattr(benchmark, "QUICK_EPISODES", 200)
     monkeypatch.setattr(benchmark, "WARM_UP_EPISODES", 100)

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.experiments import FULL, QUICK, Scale, jobs_for, plans
-from rlpr.experiments.configs import RunConfig
-from rlpr.experiments.jobs import initialise_from_run, train_job
-from rlpr.experiments.plans import Series, series_config, series_key
-from rlpr.experiments.sweep import job_dir, job_key
-from rlpr.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURCE
+from repro import FULL, QUICK, Scale, jobs_for, plans
+from repro.configs import RunConfig
+from repro.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURCE
+from repro.jobs import initialise_from_run, train_job
+from repro.plans import Series, series_config, series_key
+from repro.sweep import job_dir, job_key
 from rlpr.policy import Policy, load_policy
 from rlpr.qtable import find_or_insert
 from rlpr.readings import DEFAULT_READING

@@ -1,4 +1,4 @@
-"""``rlpr.warmup``: the kernels compiled before a server serves, and a word when that is slow."""
+"""``app.warmup``: the kernels compiled before a server serves, and a word when that is slow."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from rlpr import warmup
+from app import warmup
 
 
 def test_cached_kernels_load_without_a_word() -> None:

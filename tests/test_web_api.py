@@ -13,7 +13,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.cli import main
 from app.web import WebSettings, create_app
-from app.web.viewer import with_viewer_hooks
+from app.web.server.viewer import with_viewer_hooks
 
 TOKEN = "let-me-present"
 

@@ -17,10 +17,10 @@ from browser_support import wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web import WebSettings
-from app.web.commands import Pause, Play, Reset, SetSpeed, Step
-from app.web.live import LiveApp
-from app.web.session import Session
-from app.web.view import ANSWER_ATTRIBUTE
+from app.web.panel.view import ANSWER_ATTRIBUTE
+from app.web.server.in_thread import LiveApp
+from app.web.session.inbox import Pause, Play, Reset, SetSpeed, Step
+from app.web.session.session import Session
 
 pytestmark = pytest.mark.browser
 CONNECT_TIMEOUT_MS = 60_000
@@ -264,7 +264,7 @@ def test_transfer_shows_conf_and_drives_in_the_target_world(
 def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: LiveApp) -> None:
     # rlpr-lab bench's slider figure: the probe waits until each typed value is on the page
     # (and fails after 10 s otherwise); each move takes a positive, plausible time.
-    from app.web.bench_browser import slider_latency
+    from bench.browser import slider_latency
 
     times = slider_latency(live_app.url, trials=3)
     assert len(times.total) == len(times.server) == 3

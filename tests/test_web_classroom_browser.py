@@ -12,8 +12,8 @@ from playwright.sync_api import BrowserContext, Page, expect
 from test_web_browser import open_viewer, sessions, wait_for
 
 from app.web import WebSettings
-from app.web.bench_browser import first_frame_seconds
-from app.web.live import LiveApp, serve_in_thread
+from app.web.server.in_thread import LiveApp, serve_in_thread
+from bench.browser import first_frame_seconds
 
 pytestmark = pytest.mark.browser
 

@@ -1,4 +1,4 @@
-"""app.web.cores: a serving process runs on one core, its trainings on all of them."""
+"""app.web.session.cores: a serving process runs on one core, its trainings on all of them."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 _PROBE = r"""
 import json, os, sys, threading, time
-from app.web.cores import tune_interpreter, unpin_this_thread
+from app.web.session.cores import tune_interpreter, unpin_this_thread
 before = sorted(os.sched_getaffinity(0))
 stop = threading.Event()
 old = threading.Thread(target=stop.wait); old.start()  # a thread that exists before
@@ -86,7 +86,7 @@ def test_viser_runs_on_asyncios_own_loop_even_under_uvloops_policy() -> None:
 
     import uvloop
 
-    from app.web.main import new_viser_server
+    from app.web.server.main import new_viser_server
 
     before = asyncio.get_event_loop_policy()
     uvloop_policy = uvloop.EventLoopPolicy()

@@ -1,4 +1,4 @@
-"""The world editor (app/web/editor.py). In a real Chromium: build a small room by clicks on
+"""The world editor (app/web/editor/mode.py). In a real Chromium: build a small room by clicks on
 the scene and drags, watch the problems list empty, save it, find it in storage and
 GET /api/worlds, train on it; problems name their cause, a taken landmark id is refused.
 Without a browser: the click, drag and save handlers on a real viser server.
@@ -24,9 +24,9 @@ from browser_support import open_viewer, wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.storage import Storage
-from app.web.editor import ClientEditor, EditorRegistry, ground_point
-from app.web.live import LiveApp
-from app.web.scene import ROBOT_COLOUR
+from app.web.editor.mode import ClientEditor, EditorRegistry, ground_point
+from app.web.scene.world_scene import ROBOT_COLOUR
+from app.web.server.in_thread import LiveApp
 from rlpr.training import TrainConfig, new_state, run_training
 from sim.validate import reachability
 

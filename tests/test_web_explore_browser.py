@@ -25,9 +25,9 @@ from browser_support import (
 )
 from playwright.sync_api import BrowserContext, FrameLocator, Page, Playwright, expect
 
-from app.web.commands import Pause, Reset, SetConfig
-from app.web.live import LiveApp
-from app.web.session import Session
+from app.web.server.in_thread import LiveApp
+from app.web.session.inbox import Pause, Reset, SetConfig
+from app.web.session.session import Session
 
 pytestmark = pytest.mark.browser
 CENTRED = (3.0, 5.0, 0.0)  # office: the middle of the 2 m corridor, heading +x

@@ -10,11 +10,11 @@ import time
 from collections import Counter
 from collections.abc import Callable
 
-from app.web.commands import Play, SetSpeed
-from app.web.frameclock import MIN_RATE, FrameClock
-from app.web.session import Session
-from app.web.view import rate_markdown
-from app.web.worlds import load_world_view
+from app.web.panel.view import rate_markdown
+from app.web.session.frameclock import MIN_RATE, FrameClock
+from app.web.session.inbox import Play, SetSpeed
+from app.web.session.session import Session
+from app.web.session.world_view import load_world_view
 
 
 def _painters(clock: FrameClock, count: int, paint_seconds: float, seconds: float) -> Counter[int]:
@@ -155,7 +155,7 @@ def _status_times(rate: float, seconds: float) -> list[float]:
 
     import viser
 
-    from app.web.view import InfoPanel, SessionView
+    from app.web.panel.view import InfoPanel, SessionView
     from sim.config import SimConfig
 
     with contextlib.redirect_stdout(io.StringIO()):

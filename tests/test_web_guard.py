@@ -1,5 +1,5 @@
 """Only the relay reaches viser's own port, and only values an input can hold reach the
-callbacks behind it (app/web/viserguard.py)."""
+callbacks behind it (app/web/server/viserguard.py)."""
 
 from __future__ import annotations
 
@@ -17,8 +17,8 @@ from websockets.exceptions import ConnectionClosedError, InvalidStatus
 from websockets.sync.client import connect
 
 from app.web import WebSettings, create_app
-from app.web.main import new_viser_server
-from app.web.viserguard import RELAY_HEADER, relay_key
+from app.web.server.main import new_viser_server
+from app.web.server.viserguard import RELAY_HEADER, relay_key
 
 PROTOCOL = f"viser-v{viser.__version__}"
 
@@ -166,7 +166,7 @@ def test_a_frame_viser_cannot_read_is_one_warning_line(
 
 
 def test_other_handler_failures_keep_their_traceback() -> None:
-    from app.web.viserguard import UnreadableFrames
+    from app.web.server.viserguard import UnreadableFrames
 
     try:
         raise RuntimeError("a bug of ours")

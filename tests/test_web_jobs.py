@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-from app.web.jobs import JobContext, JobPool, JobQueueFull
+from app.web.session.job_pool import JobContext, JobPool, JobQueueFull
 
 TIMEOUT = 10.0
 

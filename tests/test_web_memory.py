@@ -1,5 +1,5 @@
 """What a serving process does so that tabs leaving do not stall the tabs that stay
-(app.web.memory; docs/web.md, "Tabs leaving"): it keeps its startup heap out of later
+(app.web.server.memory; docs/web.md, "Tabs leaving"): it keeps its startup heap out of later
 collections, and gives a class's memory back once after the last tab of a burst has left,
 not once per tab."""
 
@@ -17,13 +17,13 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-import app.web.hub as hub_module
-import app.web.main as main_module
+import app.web.server.hub as hub_module
+import app.web.server.main as main_module
 from app.web import WebSettings, create_app
-from app.web.bench_clients import camera_message
-from app.web.main import start_context, stop_context
-from app.web.memory import freeze_startup_heap
-from app.web.worlds import load_world_view
+from app.web.server.main import start_context, stop_context
+from app.web.server.memory import freeze_startup_heap
+from app.web.session.world_view import load_world_view
+from bench.clients import camera_message
 
 
 def wait_for(check: Callable[[], Any], what: str, timeout: float = 20.0) -> None:

@@ -1,4 +1,4 @@
-"""app.web.nodes: the per-frame updates agree with viser's own setters."""
+"""app.web.scene.nodes: the per-frame updates agree with viser's own setters."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import zstandard
 from viser import _messages
 from websockets.sync.client import connect
 
-from app.web.nodes import set_pose, set_props
+from app.web.scene.nodes import set_pose, set_props
 
 
 @pytest.fixture
@@ -174,7 +174,7 @@ def test_a_line_node_keeps_the_kind_of_colours_it_was_made_with(
 
 def test_the_landmark_scans_are_made_with_per_segment_colours(
         server: viser.ViserServer, monkeypatch: pytest.MonkeyPatch) -> None:
-    from app.web.overlays import PerceptionView
+    from app.web.scene.overlays import PerceptionView
     from sim.simulator import Observation
 
     sent: list[_messages.Message] = []

@@ -11,7 +11,7 @@ import pytest
 from browser_support import open_viewer, screenshot
 from playwright.sync_api import BrowserContext, Page, Route, expect
 
-from app.web.live import LiveApp
+from app.web.server.in_thread import LiveApp
 
 pytestmark = pytest.mark.browser
 

@@ -15,8 +15,8 @@ from browser_support import newest_session, open_viewer, state_of, wait_for
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web import WebSettings
-from app.web.commands import Reset
-from app.web.live import LiveApp
+from app.web.server.in_thread import LiveApp
+from app.web.session.inbox import Reset
 from rlpr import readings
 from rlpr.readings import DEFAULT_READING, get_reading
 

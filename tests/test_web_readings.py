@@ -22,7 +22,8 @@ from pydantic import ValidationError
 from app.cli import main
 from app.storage import Storage
 from app.web import WebSettings, create_app
-from app.web.commands import (
+from app.web.panel.controller import SessionController, TrainingListener
+from app.web.session.inbox import (
     AdoptPolicy,
     SetConfig,
     SetLearnConfig,
@@ -31,16 +32,15 @@ from app.web.commands import (
     SetVariant,
     Step,
 )
-from app.web.controller import SessionController, TrainingListener
-from app.web.jobs import JobPool
-from app.web.learner import Learner
-from app.web.readings import learn_under, policy_reading, sim_under
-from app.web.session import Session
-from app.web.setup import Noise, Setup
-from app.web.stage import Stage, demo_policy_names, demo_policy_reading
-from app.web.worlds import WorldView, load_world_view
+from app.web.session.job_pool import JobPool
+from app.web.session.learner import Learner
+from app.web.session.session import Session
+from app.web.session.session_reading import learn_under, policy_reading, sim_under
+from app.web.session.setup import Noise, Setup
+from app.web.session.world_view import WorldView, load_world_view
+from app.web.teaching.stage import Stage, demo_policy_names, demo_policy_reading
+from repro.demo_policies import DEMOS_DIR
 from rlpr import readings
-from rlpr.demo_policies import DEMOS_DIR
 from rlpr.evaluation import load_any_policy_with_meta
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import new_table
@@ -334,9 +334,9 @@ def test_the_companion_drives_under_its_policys_reading(own_reading: bool, other
     import numpy as np
     import viser
 
-    from app.web.companion import Companion
-    from app.web.session import Frame
-    from app.web.stage import demo_policy
+    from app.web.session.session import Frame
+    from app.web.teaching.companion import Companion
+    from app.web.teaching.stage import demo_policy
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     session = _session(office, reading=other, config=SimConfig(rho=5))

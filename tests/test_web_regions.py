@@ -11,7 +11,7 @@ import shapely
 import shapely.affinity
 import viser
 
-from app.web.overlays import NEAR_OFF, NEAR_ON, RING_OFF, RING_ON, RegionsView, lit_regions
+from app.web.scene.overlays import NEAR_OFF, NEAR_ON, RING_OFF, RING_ON, RegionsView, lit_regions
 from rlpr.regions import DEFAULT_NEAR_DEPTH, NEAR, Variant, num_bits, regions
 
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import viser.transforms as vtf
 
-from app.web.overlays import (
+from app.web.panel.html import bits_html, legend_html, q_bars_html
+from app.web.scene.overlays import (
     ACTION_COLOURS,
     DROPPED_COLOUR,
     LINEAR_CHANNEL,
@@ -20,9 +21,7 @@ from app.web.overlays import (
     map_colours,
     ray_segments,
 )
-from app.web.panels import bits_html, legend_html, q_bars_html
-from app.web.qmap import QMap
-from app.web.scene import (
+from app.web.scene.world_scene import (
     CAMERA_FOV,
     LANDMARK_COLOURS,
     grid_segments,
@@ -33,6 +32,7 @@ from app.web.scene import (
     robot_wxyz,
     top_down_camera,
 )
+from app.web.session.qmap import QMap
 from sim.simulator import Observation
 
 

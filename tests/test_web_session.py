@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.web.controller import CurvePoint, SessionController, TrainingListener
-from app.web.jobs import JobPool
-from app.web.learner import Learner
-from app.web.qmap import compute_q_map
-from app.web.session import (
+from app.web.panel.controller import CurvePoint, SessionController, TrainingListener
+from app.web.panel.view import status_html
+from app.web.session.job_pool import JobPool
+from app.web.session.learner import Learner
+from app.web.session.qmap import compute_q_map
+from app.web.session.session import (
     AdoptPolicy,
     Frame,
     Pause,
@@ -32,8 +33,7 @@ from app.web.session import (
     SetWorld,
     Step,
 )
-from app.web.view import status_html
-from app.web.worlds import WorldView, load_world_view
+from app.web.session.world_view import WorldView, load_world_view
 from rlpr.observation import describe_bits
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import new_table

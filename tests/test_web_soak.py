@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from app.web.soak import measure_soak
+from bench.soak import measure_soak
 
 
 @pytest.mark.slow

@@ -17,11 +17,11 @@ from browser_support import (
 )
 from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
-from app.web.demos import DEMOS, Demo
-from app.web.lessons import Lesson
-from app.web.live import LiveApp
-from app.web.session import Session
-from app.web.teaching import TeachingPanel
+from app.web.server.in_thread import LiveApp
+from app.web.session.session import Session
+from app.web.teaching.demos import DEMOS, Demo
+from app.web.teaching.folders import TeachingPanel
+from app.web.teaching.lessons import Lesson
 
 pytestmark = pytest.mark.browser
 

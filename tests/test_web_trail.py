@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import viser
 
-from app.web.scene import TRAIL_CHUNK, TrailView, trail_segments
+from app.web.scene.world_scene import TRAIL_CHUNK, TrailView, trail_segments
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""app.web.viserfix: viser's message buffers wake their waiters only on their own loop."""
+"""app.web.server.viserfix: viser's message buffers wake their waiters only on their own loop."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from viser import _messages
 from viser.infra._async_message_buffer import AsyncMessageBuffer
 
-from app.web.viserfix import LoopBoundEvent, install
+from app.web.server.viserfix import LoopBoundEvent, install
 
 
 @pytest.fixture

@@ -18,10 +18,10 @@ import pytest
 from app.cli import main
 from app.storage import AlreadyExists, Storage
 from app.web import WebSettings
-from app.web.bench_clients import Viewer
-from app.web.hub import SessionHub
-from app.web.jobs import JobPool
-from app.web.live import LiveApp, serve_in_thread
+from app.web.server.hub import SessionHub
+from app.web.server.in_thread import LiveApp, serve_in_thread
+from app.web.session.job_pool import JobPool
+from bench.clients import Viewer
 from rlpr.readings import get_reading, reading_names
 from sim.atomic import atomic_write_bytes
 from sim.loading import load_world
@@ -267,7 +267,7 @@ def test_a_worker_that_dies_is_started_again_with_ids_of_its_own(
 def test_a_worker_that_keeps_dying_is_left_stopped_and_the_other_serves(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         caplog: pytest.LogCaptureFixture) -> None:
-    monkeypatch.setattr("app.web.workers.MAX_RESTARTS", 0)
+    monkeypatch.setattr("app.web.server.workers.MAX_RESTARTS", 0)
     settings = WebSettings(port=0, workers=2, data_dir=tmp_path / "data", max_jobs=2)
     with serve_in_thread(settings) as live:
         _kill_worker(live, 0)
@@ -278,7 +278,7 @@ def test_a_worker_that_keeps_dying_is_left_stopped_and_the_other_serves(
 
 
 def test_a_restarted_workers_ids_never_meet_the_ended_ones() -> None:
-    from app.web.workers import _WORKER_OF, first_job_id, tab_prefix
+    from app.web.server.workers import _WORKER_OF, first_job_id, tab_prefix
 
     assert tab_prefix(1, 0) == "tab-1-" and tab_prefix(1, 2) == "tab-1-r2-"
     for generation in range(3):

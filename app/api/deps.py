@@ -1,6 +1,6 @@
 """What the API's handlers depend on, as ``Annotated`` aliases: the storage, write access.
 
-:class:`ApiState` is built once by ``app.web.main.create_app`` and kept on ``app.state.api``.
+:class:`ApiState` is built once by ``app.web.server.main.create_app`` and kept on ``app.state.api``.
 Writes (POST, PUT, DELETE) take :data:`WriteAccess`: open when the server listens on a
 loopback address and no token is set; otherwise they need ``Authorization: Bearer <token>``,
 compared in constant time. A write from another site's page (a foreign ``Origin``) is refused

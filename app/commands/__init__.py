@@ -11,14 +11,14 @@ from typing import TYPE_CHECKING
 from app.errors import is_control
 
 if TYPE_CHECKING:
-    from rlpr.warmup import Part
+    from app.warmup import Part
 
 
 def compile_first(parts: Sequence[Part], quiet: bool = False) -> None:
-    """Compile the kernels of ``parts`` before a long run (:func:`rlpr.warmup.compile_kernels`),
+    """Compile the kernels of ``parts`` before a long run (:func:`app.warmup.compile_kernels`),
     so that a new machine's first run says it is compiling instead of sitting silent or at 0 %
     (cached: under a second)."""
-    from rlpr.warmup import compile_kernels
+    from app.warmup import compile_kernels
 
     def say(line: str) -> None:
         if not quiet:

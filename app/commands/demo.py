@@ -45,7 +45,7 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from rlpr.demo_policies import DEMOS_DIR, MANIFEST, SPECS, build
+    from repro.demo_policies import DEMOS_DIR, MANIFEST, SPECS, build
 
     out: Path = DEMOS_DIR if args.out is None else args.out
     specs = SPECS
@@ -73,7 +73,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    from rlpr.demo_policies import load_manifest
+    from repro.demo_policies import load_manifest
 
     try:
         manifest = load_manifest()

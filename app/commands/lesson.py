@@ -39,15 +39,15 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 def _names(args: argparse.Namespace) -> tuple[list[str], list[str], Path]:
     from app.storage import Storage, default_data_dir
-    from app.web.stage import demo_policy_names
-    from app.web.worlds import all_world_names
+    from app.web.session.world_view import all_world_names
+    from app.web.teaching.stage import demo_policy_names
 
     storage = Storage(args.data_dir or default_data_dir())
     return all_world_names(storage), demo_policy_names(), storage.root / "lessons"
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from app.web.lessons import LessonError, load_lesson
+    from app.web.teaching.lessons import LessonError, load_lesson
 
     worlds, policies, _ = _names(args)
     bad = False
@@ -103,8 +103,8 @@ def _scene_problems(lesson: Any, source: str, data_dir: Path | None) -> list[str
 
 
 def run_list(args: argparse.Namespace) -> int:
-    from app.web.lessons import LESSONS_DIR, load_lessons
-    from app.web.teaching import lesson_label
+    from app.web.teaching.folders import lesson_label
+    from app.web.teaching.lessons import LESSONS_DIR, load_lessons
 
     worlds, policies, user_dir = _names(args)
     lessons, problems = load_lessons((LESSONS_DIR, user_dir), worlds, policies)

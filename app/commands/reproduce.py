@@ -86,7 +86,7 @@ def _readings(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rlpr.experiments import (
+    from repro import (
         EXPERIMENTS,
         FULL,
         QUICK,
@@ -128,9 +128,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _report(out: Path, *args: Any) -> Path:
-    """``REPORT.md`` (:func:`rlpr.experiments.write_report`); a run's file that does not read
+    """``REPORT.md`` (:func:`repro.write_report`); a run's file that does not read
     (a curves.csv edited or cut short) is one line naming it."""
-    from rlpr.experiments import write_report
+    from repro import write_report
 
     try:
         report: Path = write_report(out, *args)
@@ -151,7 +151,7 @@ def _argv(args: argparse.Namespace) -> list[str]:
 
 
 def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
-    from rlpr.experiments import read_done
+    from repro import read_done
 
     todo = [j for j in jobs if read_done(out, j.kind, j.key) is None]
     for job in todo:
@@ -164,10 +164,10 @@ def _dry_run(jobs: list[Any], out: Path, workers: int | None) -> int:
 
 
 def _calibration(args: argparse.Namespace) -> int:
-    from rlpr.experiments import SweepError, open_executor
-    from rlpr.experiments.calibration.atlas import write_atlas
-    from rlpr.experiments.calibration.design import screen_design
-    from rlpr.experiments.calibration.study import FULL, QUICK, run_study, rung_jobs
+    from repro import SweepError, open_executor
+    from repro.calibration.atlas import write_atlas
+    from repro.calibration.design import screen_design
+    from repro.calibration.study import FULL, QUICK, run_study, rung_jobs
 
     scale = QUICK if args.quick else FULL
     if args.seeds is not None:

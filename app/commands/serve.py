@@ -67,7 +67,7 @@ def workers_arg(text: str) -> int | str:
 def auto_workers(shared: bool) -> int:
     """What ``--workers auto`` means here: one per core this process may use (at most
     :data:`MAX_AUTO_WORKERS`), and 1 in shared mode, which always runs in one process."""
-    from app.web.cores import usable_cores
+    from app.web.session.cores import usable_cores
 
     return 1 if shared else max(1, min(MAX_AUTO_WORKERS, len(usable_cores())))
 
@@ -105,7 +105,7 @@ def url_for(host: str, port: int) -> str:
 def run(args: argparse.Namespace) -> int:
     from app.api import is_loopback
     from app.web import WebSettings, create_app
-    from app.web.main import server_config
+    from app.web.server.main import server_config
 
     if args.data_dir is not None:
         args.data_dir.mkdir(parents=True, exist_ok=True)
@@ -119,8 +119,8 @@ def run(args: argparse.Namespace) -> int:
         args.workers = auto_workers(args.shared)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
+    from app.warmup import compile_kernels
     from rlpr.readings import DEFAULT_READING
-    from rlpr.warmup import compile_kernels
 
     reading_arg(args.reading)  # an unknown name is a one-line error
     settings = WebSettings(

@@ -4,7 +4,7 @@ import json
 import sys
 from pathlib import Path
 
-from rlpr.experiments.report.measured import _unseen
+from repro.report.measured import _unseen
 from rlpr.readings import get_reading
 
 policy, reading = Path(sys.argv[1]), sys.argv[2]

@@ -1,0 +1,109 @@
+"""Compile the compiled kernels before they are first needed, once per machine.
+
+numba compiles a kernel at its first call and keeps it in its cache (``cache=True``, next to
+the sources). On a new machine the first call of the live learner's kernels took 19-26 s, and
+a training's first 12 s more: a server's first tab showed no scene for that long, and its first
+training sat at 0 %, and ``rlpr-lab evaluate`` printed nothing for 25 s. :func:`compile_kernels`
+makes those first calls up front and says so when it takes a while: ``rlpr-lab serve`` before
+it serves, and ``train``, ``reproduce``, ``demo build`` and ``evaluate`` before their runs,
+each for the parts it runs (:data:`Part`). Where the kernels are cached it only loads them,
+in 0.6-0.7 s.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Literal
+
+Part = Literal["live", "training", "evaluation"]
+
+NOTICE_AFTER = 3.0
+"""Seconds after which the kernels count as not cached (loading them took 0.6-0.7 s here;
+compiling them from nothing, 25-35 s: 25 s for the evaluation alone, 34 s for the
+training alone, 32-35 s for two parts, the second in a second process)."""
+
+
+def warm_live() -> None:
+    """The kernels of a session stepping live: tabular and GRLPR, both RLPR variants."""
+    from app.web.session.live_agent import LiveAgent
+    from rlpr.qlambda import LearnConfig
+    from sim.config import SimConfig
+    from sim.loading import load_world
+
+    world = load_world("office")
+    for grlpr in (False, True):
+        agent = LiveAgent(world, SimConfig(rho=5.0), LearnConfig(grlpr=grlpr),
+                          variant="split" if grlpr else "eq1")
+        agent.run(50)
+        agent.step()
+
+
+def warm_training() -> None:
+    """The kernels of a training with its test blocks (``rlpr.training.run_training``)."""
+    from rlpr.qlambda import LearnConfig
+    from rlpr.training import TrainConfig, new_state, run_training
+    from sim.loading import load_world
+
+    config = TrainConfig(episodes=2, test_every=1, learn=LearnConfig(grlpr=True))
+    run_training(new_state(config, load_world("office")))
+
+
+def warm_evaluation() -> None:
+    """The kernel of greedy evaluation runs (``rlpr.evaluation.evaluate``: ``rlpr-lab
+    evaluate``, the reproduction's wander runs, the demo policies' checks)."""
+    from rlpr.evaluation import EvalConfig, LoadedPolicy, evaluate
+    from rlpr.qtable import new_table
+    from sim.config import SimConfig
+    from sim.loading import load_world
+
+    sim = SimConfig()
+    table = new_table(sim.num_rays + 1, sim.num_actions, 1, rows=16)
+    evaluate(LoadedPolicy(table, False, "eq1", "tabular"), load_world("office"), sim,
+             EvalConfig(runs=1, steps=5))
+
+
+def _warm(parts: Sequence[Part]) -> None:
+    module = sys.modules[__name__]
+    for part in parts:
+        getattr(module, f"warm_{part}")()
+
+
+def compile_kernels(report: Callable[[str], None],
+                    parts: Sequence[Part] = ("live", "training")) -> float:
+    """Compile (or load) the kernels of ``parts``; returns the seconds it took. When that
+    takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening, and the
+    later parts are compiled in a second process meanwhile (compiling is single-threaded)."""
+    start = time.perf_counter()
+    failed: list[BaseException] = []
+
+    def warm() -> None:
+        try:
+            _warm(parts)
+        except BaseException as error:  # re-raised in the caller's thread
+            failed.append(error)
+
+    thread = threading.Thread(target=warm, name="compile-kernels", daemon=True)
+    thread.start()
+    thread.join(NOTICE_AFTER)
+    slow = thread.is_alive()
+    if slow:
+        report("compiling the simulator's and the learner's kernels for this machine; "
+               "once, then they are cached (about half a minute) ...")
+        helper = None
+        if len(parts) > 1:
+            helper = multiprocessing.get_context("spawn").Process(
+                target=_warm, args=(tuple(parts[1:]),), name="compile-kernels", daemon=True)
+            helper.start()
+        thread.join()
+        if helper is not None:
+            helper.join()
+    if failed:
+        raise failed[0]
+    seconds = time.perf_counter() - start
+    if slow:
+        report(f"kernels compiled in {seconds:.0f} s")
+    return seconds

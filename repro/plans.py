@@ -1,0 +1,235 @@
+"""What an experiment is made of: its scale, its reading, its runs (series), its evaluations,
+its jobs.
+
+Every run is defined by its config alone (world, reading, the experiment's settings,
+checkpoints, Conf interval: :class:`~repro.configs.RunConfig`); its key hashes that
+config and the seed, so experiments that need the same run share it (fig5's rho = 20 run is
+fig5-prolong's "without", fig7's GRLPR run with perfect lines is fig8's ad-hoc source, conf's
+tabular run at the reading's ``transfer_source_rho`` is fig8's Eq. (5) / Eq. (2) source), and
+the runs of two readings never clash. The experiments themselves are one module each
+(``fig5.py`` ... ``transfer_init.py``); ``docs/reproduce.md`` describes them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from repro.configs import (
+    METHODS,
+    EvalJobConfig,
+    LearnSettings,
+    RunConfig,
+    SimSettings,
+    TrainSettings,
+    checkpoint_episodes,
+)
+from repro.experiment_worlds import SOURCE_WORLD
+from repro.jobs import eval_job, train_job
+from repro.sweep import Job, job_key
+from rlpr.readings import DEFAULT_READING, Reading, get_reading
+from rlpr.regions import Variant
+
+if TYPE_CHECKING:
+    from repro.claims import Claim
+
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big the experiments are: the paper's (full) or a smoke-sized one (quick)."""
+
+    name: str
+    episodes: int
+    checkpoints: int  # evenly spaced over training, the last at the end
+    conf_every: int  # episodes between two Conf(pi') measurements
+    eval_runs: int  # wander runs per evaluation
+    eval_steps: int  # steps per wander run
+    transfer_episodes: int = 10_000  # transfer-init: goal-directed episodes in the target world
+
+
+FULL = Scale("full", episodes=40_000, checkpoints=5, conf_every=1_000, eval_runs=32,
+             eval_steps=1_000, transfer_episodes=10_000)
+QUICK = Scale("quick", episodes=2_000, checkpoints=5, conf_every=200, eval_runs=8, eval_steps=300,
+              transfer_episodes=600)
+
+
+@dataclass(frozen=True)
+class Series:
+    """One condition of an experiment: a label and its run config.
+
+    ``init_from``: the label of another series of the plan whose run of the same seed
+    initialises this one (its ``RunConfig.init_from`` is that run's key, see
+    :func:`series_config`).
+    """
+
+    label: str
+    run: RunConfig
+    init_from: str | None = None
+
+
+@dataclass(frozen=True)
+class EvalItem:
+    """One evaluation of an experiment (repeated for every seed)."""
+
+    method: str
+    series: str  # label of the source run in the experiment's series
+    checkpoint_index: int  # 0-based; -1 is the last (the end of training)
+    rho: int | None
+    world: str  # where the policy wanders
+    trajectories_seed0: bool = False
+
+
+@dataclass(frozen=True)
+class Plan:
+    """An experiment: the runs whose curves it shows and the evaluations it makes."""
+
+    name: str
+    title: str
+    series: tuple[Series, ...]
+    evals: tuple[EvalItem, ...] = ()
+    curves: bool = True  # show learning curves of the series
+    reading: str = DEFAULT_READING  # the name of the reading its runs follow
+
+    def get(self, label: str) -> Series:
+        """The series called ``label`` (KeyError naming the known ones otherwise)."""
+        for series in self.series:
+            if series.label == label:
+                return series
+        raise KeyError(f"{self.name} has no series {label!r}: expected one of "
+                       f"{', '.join(s.label for s in self.series)}")
+
+
+@dataclass(frozen=True)
+class Setup:
+    """One scale under one reading: what an experiment's plan is built from."""
+
+    scale: Scale
+    reading_name: str
+    reading: Reading
+
+    @staticmethod
+    def of(scale: Scale, reading: str = DEFAULT_READING) -> Setup:
+        """The named reading (ValueError naming the known ones otherwise)."""
+        return Setup(scale, reading, get_reading(reading))
+
+    def run(self, *, variant: Variant = "eq1", grlpr: bool = True, rho: int | None = None,
+            prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
+            episodes: int | None = None, escape_actions: bool = False) -> RunConfig:
+        """A training run under this reading with the experiment's own settings."""
+        settings = TrainSettings(
+            episodes=self.scale.episodes if episodes is None else episodes, variant=variant,
+            sim=SimSettings(rho=rho, prolongation=prolongation, sigma=sigma,
+                            escape_actions=escape_actions),
+            learn=LearnSettings(grlpr=grlpr))
+        return RunConfig(world=world, reading=self.reading.model_dump(mode="json"),
+                         train=settings, checkpoints=self.scale.checkpoints,
+                         conf_every=self.scale.conf_every)
+
+    def tabular(self, rho: int | None = None, **settings: Any) -> RunConfig:
+        """A tabular run with split regions (Section 5's Eq. (5) sources)."""
+        return self.run(variant="split", grlpr=False, rho=rho, **settings)
+
+    @property
+    def source_rho(self) -> int | None:
+        """The line noise of Fig. 8's tabular source: the reading's ``transfer_source_rho``."""
+        return self.reading.transfer_source_rho
+
+
+ClaimsFunction = Callable[[Plan, Scale, list[int], Path], list["Claim"]]
+FilesFunction = Callable[[Plan, Scale, list[int], Path, Path], list[Path]]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of ``rlpr-lab reproduce``: its plan, its claims, its own files."""
+
+    name: str
+    plan: Callable[[Setup], Plan]
+    claims: ClaimsFunction  # (plan, scale, seeds, out) -> the rows of REPORT.md's table
+    # (plan, scale, seeds, out, folder) -> the figures and tables of this experiment beyond the
+    # ones every experiment gets (runs CSV, evaluations CSV, trajectory pictures)
+    files: FilesFunction | None = None
+
+
+def series_config(plan: Plan, series: Series, seed: int) -> RunConfig:
+    """The run config of ``series`` for ``seed``; with ``init_from`` it names the source key."""
+    if series.init_from is None:
+        return series.run
+    source = plan.get(series.init_from)
+    key = job_key("train", series_config(plan, source, seed).model_dump(), seed)
+    return series.run.model_copy(update={"init_from": key})
+
+
+def series_key(plan: Plan, series: Series, seed: int) -> str:
+    return job_key("train", series_config(plan, series, seed).model_dump(), seed)
+
+
+def checkpoints_of(plan: Plan, label: str) -> list[int]:
+    run = plan.get(label).run
+    return checkpoint_episodes(run.train.episodes, run.train.test_every, run.checkpoints)
+
+
+def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobConfig:
+    series = plan.get(item.series)
+    return EvalJobConfig(source=series_key(plan, series, seed),
+                         checkpoint=checkpoints_of(plan, item.series)[item.checkpoint_index],
+                         method=item.method, world=item.world, rho=item.rho,
+                         runs=scale.eval_runs, steps=scale.eval_steps,
+                         trajectories=item.trajectories_seed0 and seed == 0)
+
+
+# --- jobs and their cost -----------------------------------------------------------------------
+
+
+def train_cost(run: RunConfig) -> float:
+    """Expected core-seconds of a training run (measured on the 2-core machine under
+    first-guess, see docs/reproduce.md)."""
+    sim, grlpr = run.train.sim, run.train.learn.grlpr
+    per_1000 = 0.75 if grlpr else 0.4
+    if sim.rho is not None:
+        per_1000 *= 1.0 + 0.07 * sim.rho if grlpr else 0.5
+    if sim.sigma < 1:
+        per_1000 *= 1.0 + 0.6 * (1 - sim.sigma)
+    if run.init_from is not None:  # transfer-init: fewer collisions, longer episodes
+        per_1000 *= 4.0
+    return per_1000 * run.train.episodes / 1000 + 2.0
+
+
+EVAL_STEP_SHARE = {None: 1.0, 1: 0.9, 10: 0.25, 20: 0.15}
+"""The share of its steps a wander run lasts, relative to perfect lines (it ends at the first
+collision; under target noise most runs collide early), measured on first-guess sources."""
+
+
+def eval_cost(config: EvalJobConfig) -> float:
+    """Expected core-seconds of an evaluation: loading and transferring the policy, about
+    3 microseconds a step at perfect lines, fewer steps under target noise, and drawing the
+    trajectories when asked (measured, see docs/reproduce.md)."""
+    share = EVAL_STEP_SHARE.get(config.rho, 0.15)
+    steps = config.runs * config.steps * share
+    return 0.04 + 3.1e-6 * steps + (0.4 if config.trajectories else 0.0)
+
+
+def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
+    """The train jobs of every series and the eval jobs, for every seed (duplicates merged)."""
+    jobs: dict[str, Job] = {}
+    for plan in selected:
+        for seed in seeds:
+            for series in plan.series:
+                run = series_config(plan, series, seed)
+                job = Job("train", train_job, run.model_dump(), seed, train_cost(run),
+                          depends=() if run.init_from is None else (run.init_from,),
+                          label=f"{plan.reading}: {plan.name} {series.label} seed {seed}")
+                jobs.setdefault(job.key, job)
+            for item in plan.evals:
+                config = eval_config(plan, item, scale, seed)
+                job = Job("eval", eval_job, config.model_dump(), seed, eval_cost(config),
+                          depends=(config.source,),
+                          label=f"{plan.reading}: {plan.name} {METHODS[item.method]} of "
+                          f"{item.series} at "
+                          f"{config.checkpoint} episodes in {item.world}, target rho "
+                          f"{item.rho}, seed {seed}")
+                jobs.setdefault(job.key, job)
+    return list(jobs.values())
