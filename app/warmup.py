@@ -107,3 +107,22 @@ def compile_kernels(report: Callable[[str], None],
     if slow:
         report(f"kernels compiled in {seconds:.0f} s")
     return seconds
+
+
+def main(argv: Sequence[str]) -> int:
+    """``python -m app.warmup [PART ...]``: compile (or load) the named parts' kernels, all
+    three by default, before a test run or a class (the test script runs it beside the lint)."""
+    parts = tuple(argv) or ("live", "training", "evaluation")
+    unknown = [part for part in parts if part not in ("live", "training", "evaluation")]
+    if unknown:
+        print(f"app.warmup: unknown part {unknown[0]!r}: expected live, training or evaluation",
+              file=sys.stderr)
+        return 2
+    seconds = compile_kernels(lambda line: print(f"app.warmup: {line}", flush=True),
+                              parts)  # type: ignore[arg-type]
+    print(f"app.warmup: {', '.join(parts)} ready in {seconds:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -17,6 +17,13 @@ if ! [ -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
+# compile the numba kernels once, beside the lint and the type check (each is single-threaded),
+# instead of in every pytest worker at once
+.venv/bin/python -m app.warmup &
+warmup=$!
 .venv/bin/ruff check .
 .venv/bin/mypy
-.venv/bin/pytest "$@"
+wait "$warmup"
+# both cores: one pytest worker per core, each with its own Chromium; a module's tests stay on
+# one worker (--dist loadscope), so a module-scoped app and browser start once
+.venv/bin/pytest -n "${PYTEST_WORKERS:-auto}" --dist loadscope --durations=15 "$@"

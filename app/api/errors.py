@@ -1,7 +1,7 @@
 """Error answers: one JSON shape (:class:`ErrorBody`), storage errors as 4xx, and a last-resort
 handler that logs anything unexpected and answers 500 without a traceback.
 
-The 500 handler is a safety net, not a plan: the fuzz test (tests/test_api_fuzz.py) checks that
+The 500 handler is a safety net, not a plan: the fuzz test (tests/app/api/test_fuzz.py) checks that
 no generated request reaches it.
 """
 

@@ -32,7 +32,7 @@ def with_values(reading: Reading, **values: Any) -> Reading:
 BASE = with_values(FIRST_GUESS, hole_placement="separate")
 """The first guess with its holes apart: the nearest reading that gives the paper's stated mean
 of (rho + 1) / 2 + 1 pieces per 5 m wall (independent holes give 5.1 at rho = 10 and 6.9 at
-rho = 20 where the paper states 6.5 and 11.5; tests/test_sim_noise.py)."""
+rho = 20 where the paper states 6.5 and 11.5; tests/sim/test_noise.py)."""
 
 OAT_LEVELS: dict[str, tuple[Any, ...]] = {
     "forward_step": (0.10, 0.20, 0.25),

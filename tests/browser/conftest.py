@@ -1,0 +1,87 @@
+"""The real-Chromium fixtures: a fresh browser per test, or one browser and one app for a
+whole module (the teaching tests), and screenshots.
+
+Browser tests are marked ``@pytest.mark.browser`` and are never skipped: a missing
+Chromium is an error. Screenshots go to ``tests/artifacts/`` (git-ignored). Under
+pytest-xdist each worker process starts its own Chromium.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from playwright.sync_api import BrowserContext, Page, Playwright, sync_playwright
+
+from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
+VIEWPORT = {"width": 1024, "height": 700}
+
+
+@pytest.fixture
+def browser(tmp_path: Path) -> Iterator[BrowserContext]:
+    """A fresh headless Chromium (own profile directory) with one 1024x700 context."""
+    if not CHROMIUM.is_file():
+        pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM),
+            args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT,  # type: ignore[arg-type]
+        )
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+@pytest.fixture
+def screenshot(request: pytest.FixtureRequest) -> Callable[[Page, str], Path]:
+    """``screenshot(page, "step")`` saves tests/artifacts/<test>-<step>.png and returns it."""
+
+    def take(page: Page, step: str) -> Path:
+        ARTIFACTS.mkdir(exist_ok=True)
+        path = ARTIFACTS / f"{request.node.name}-{step}.png"
+        page.screenshot(path=str(path))
+        return path
+
+    return take
+
+
+# --- module-scoped app and browser for the teaching tests (tests/support/browser.py) ---
+@pytest.fixture(scope="module")
+def module_live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
+    """The app for a whole test module (its own data folder)."""
+    from tests.support.browser import live_server
+
+    with live_server(tmp_path_factory.mktemp("data")) as app:
+        yield app
+
+
+@pytest.fixture(scope="module")
+def module_playwright() -> Iterator[Playwright]:
+    from tests.support.browser import playwright_session
+
+    with playwright_session() as session:
+        yield session
+
+
+@pytest.fixture(scope="module")
+def module_browser(module_playwright: Playwright, tmp_path_factory: pytest.TempPathFactory
+                   ) -> Iterator[BrowserContext]:
+    """One Chromium (1024 x 700) for a whole test module."""
+    from tests.support.browser import chromium
+
+    with chromium(module_playwright, tmp_path_factory.mktemp("profile")) as context:
+        yield context
+
+
+@pytest.fixture(scope="module")
+def module_tab(module_browser: BrowserContext, module_live: LiveApp) -> tuple[Page, Any, Any]:
+    """The landing page connected, its viewer frame, and the tab's session."""
+    from tests.support.browser import newest_session, open_viewer
+
+    page, viewer = open_viewer(module_browser, module_live)
+    return page, viewer, newest_session(module_live)

@@ -1,0 +1,1 @@
+"""Helpers the tests share: the API client and files, the browser, hypothesis strategies."""

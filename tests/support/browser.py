@@ -1,0 +1,173 @@
+"""Helpers for the browser tests of the teaching features: one server and one Chromium per
+module (they are slow to start), where on the page a world point is drawn, the tab's session.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from playwright.sync_api import (
+    BrowserContext,
+    FrameLocator,
+    Page,
+    Playwright,
+    expect,
+    sync_playwright,
+)
+
+from app.web import WebSettings
+from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
+from app.web.session.session import Session
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
+CONNECT_TIMEOUT_MS = 60_000
+
+
+def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = "") -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what or condition}")
+
+
+@contextmanager
+def live_server(data_dir: Path) -> Iterator[LiveApp]:
+    with serve_in_thread(WebSettings(port=0, max_jobs=1, data_dir=data_dir)) as live:
+        yield live
+
+
+@contextmanager
+def playwright_session() -> Iterator[Playwright]:
+    """One Playwright for the module (a second one cannot run in the same thread)."""
+    if not CHROMIUM.is_file():
+        pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
+    with sync_playwright() as playwright:
+        yield playwright
+
+
+@contextmanager
+def chromium(playwright: Playwright, profile: Path, **options: Any) -> Iterator[BrowserContext]:
+    """A fresh headless Chromium with its own profile (1024 x 700 unless ``viewport=``)."""
+    context = playwright.chromium.launch_persistent_context(
+        str(profile), executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
+        **{"viewport": {"width": 1024, "height": 700}, **options})
+    try:
+        yield context
+    finally:
+        context.close()
+
+
+def open_viewer(browser: BrowserContext, live: LiveApp, path: str = "") -> tuple[Page,
+                                                                                   FrameLocator]:
+    page = browser.new_page()
+    page.goto(live.url + path)
+    viewer = page.frame_locator("#viewer")
+    expect(viewer.get_by_role("button", name="Step")).to_be_visible(timeout=CONNECT_TIMEOUT_MS)
+    notice = viewer.locator(".mantine-Notification-root", has_text="Software WebGL")
+    if notice.count():  # SwiftShader's notice covers the top-left corner of the scene
+        notice.locator("button").click()
+        expect(notice).to_have_count(0)
+    return page, viewer
+
+
+def open_landing(browser: BrowserContext, live: LiveApp) -> tuple[Page, FrameLocator]:
+    """:func:`open_viewer` on the landing page, whose header must be RLPR Lab's."""
+    page, viewer = open_viewer(browser, live)
+    expect(page.locator("header h1")).to_have_text("RLPR Lab")
+    return page, viewer
+
+
+def state_of(live: LiveApp, session: Session) -> dict[str, Any]:
+    """What /api/sessions reports for ``session``."""
+    return next(s for s in sessions(live) if s["id"] == session.id)
+
+
+def sessions(live: LiveApp) -> list[dict[str, Any]]:
+    response = httpx.get(f"{live.url}api/sessions", timeout=10)
+    response.raise_for_status()
+    result: list[dict[str, Any]] = response.json()
+    return result
+
+
+def newest_session(live: LiveApp, known: frozenset[str] | set[str] = frozenset()) -> Session:
+    """The session of the tab opened last (one not in ``known``)."""
+    state = wait_for(lambda: [s for s in sessions(live) if s["id"] not in known],
+                     what="the tab's session")[-1]
+    session = live.context.hub.get(state["id"])
+    assert session is not None
+    return session
+
+
+def screenshot(page: Page, name: str) -> Path:
+    ARTIFACTS.mkdir(exist_ok=True)
+    path = ARTIFACTS / f"{name}.png"
+    page.screenshot(path=str(path))
+    return path
+
+
+class Projection:
+    """Where world points are drawn on the page, from the tab's camera (straight down) and
+    the canvas's place in the page."""
+
+    def __init__(self, page: Page, live: LiveApp, session_id: str) -> None:
+        client_id = int(session_id.removeprefix("tab-"))
+        self.camera = live.context.viser_server.get_clients()[client_id].camera
+        frame = page.locator("#viewer").bounding_box()
+        assert frame is not None
+        viewer = next(f for f in page.frames if "/viewer/" in f.url)
+        left, top, width, height = viewer.evaluate(
+            "() => { const r = document.querySelector('canvas').getBoundingClientRect();"
+            " return [r.left, r.top, r.width, r.height]; }")
+        self.rect = (frame["x"] + left, frame["y"] + top, width, height)
+
+    def page_point(self, x: float, y: float) -> tuple[float, float]:
+        lx, ly, _ = (float(v) for v in self.camera.look_at)
+        half = float(self.camera.position[2]) * math.tan(float(self.camera.fov) / 2)
+        left, top, width, height = self.rect
+        return (left + width / 2 + (x - lx) / half * height / 2,
+                top + height / 2 - (y - ly) / half * height / 2)
+
+    def inside(self, x: float, y: float) -> bool:
+        px, py = self.page_point(x, y)
+        left, top, width, height = self.rect
+        return left <= px <= left + width and top <= py <= top + height
+
+
+def drag(page: Page, start: tuple[float, float], end: tuple[float, float],
+         moves: int = 15) -> None:
+    page.mouse.move(*start)
+    page.mouse.down()
+    for k in range(1, moves + 1):
+        page.mouse.move(start[0] + (end[0] - start[0]) * k / moves,
+                        start[1] + (end[1] - start[1]) * k / moves)
+        page.wait_for_timeout(50)
+    page.wait_for_timeout(300)
+    page.mouse.up()
+
+
+def touch_drag(page: Page, start: tuple[float, float], end: tuple[float, float],
+               moves: int = 12) -> None:
+    """One finger from ``start`` to ``end`` (Chrome DevTools touch events)."""
+    cdp = page.context.new_cdp_session(page)
+
+    def touch(kind: str, x: float, y: float) -> None:
+        points = [] if kind == "touchEnd" else [{"x": x, "y": y}]
+        cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": points})
+
+    touch("touchStart", *start)
+    for k in range(1, moves + 1):
+        page.wait_for_timeout(60)
+        touch("touchMove", start[0] + (end[0] - start[0]) * k / moves,
+              start[1] + (end[1] - start[1]) * k / moves)
+    page.wait_for_timeout(300)
+    touch("touchEnd", *end)
