@@ -12,9 +12,11 @@ import argparse
 import importlib
 import importlib.util
 import json
+import shlex
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from app.errors import UserError, first_line
 from bench import simulator as benchmark
@@ -115,6 +117,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="measure only this figure (repeatable); one of "
                         + ", ".join(sorted(BENCHMARKS)))
     parser.add_argument("--world", default="office", help="world name or file (default office)")
+    parser.add_argument("--save", type=Path, metavar="DIR",
+                        help="also write the run's JSON, with its date and command line, as a new "
+                        "file in DIR (docs/results/bench; then: python -m bench.table)")
     parser.set_defaults(run=run)
 
 
@@ -165,6 +170,8 @@ def _unit(name: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     settings = settings_from(args)
+    if args.save is not None and args.save.exists() and not args.save.is_dir():
+        raise UserError(f"--save {args.save}: a file, not a folder")  # before minutes of work
     from sim.loading import WorldError, load_world
 
     try:
@@ -189,6 +196,21 @@ def run(args: argparse.Namespace) -> int:
             unit, description = "x", DERIVED[name][2]
         shown = f"{value:>14,.3f}" if 0 < abs(value) < 1 else f"{value:>14,.1f}"
         print(f"  {name:<31} {shown} {unit:<8} {description}")
+    record = {**results, "machine": {**benchmark.machine(), **watch.as_dict()}}
     if args.json:
-        print(json.dumps({**results, "machine": {**benchmark.machine(), **watch.as_dict()}}))
+        print(json.dumps(record))
+    if args.save is not None:  # after printing: a folder that refuses it loses no figure
+        from bench.table import save_run
+
+        saved = save_run(args.save, record, args.only, command_line(args))
+        print(f"rlpr-lab bench: saved {saved}", file=sys.stderr)
     return 0
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The ``rlpr-lab bench`` command line that ``args`` came from (options in a fixed order)."""
+    words = ["rlpr-lab", "bench", *[f"--only={name}" for name in args.only or []]]
+    words += ["--quick"] * args.quick + ["--json"] * args.json
+    words += [] if args.steps is None else [f"--steps={args.steps}"]
+    words += [] if args.world == "office" else [f"--world={args.world}"]
+    return shlex.join([*words, f"--save={args.save}"])

@@ -15,7 +15,8 @@ import pytest
 import viser
 
 from app.storage import Storage
-from app.web.editor.mode import ClientEditor, EditorRegistry, ground_point
+from app.web.editor.mode import ClientEditor, EditorRegistry
+from app.web.editor.pointer import ground_point
 
 ROOM = [(1.0, 1.0), (7.0, 1.0), (7.0, 5.0), (1.0, 5.0), (1.0, 1.0)]
 
