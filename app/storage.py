@@ -6,14 +6,15 @@ DATA_DIR/policies/<name>.npz     policy files (rlpr/policy.py or rlpr-only, rlpr
 DATA_DIR/runs/<name>/            training runs (config.json, curves.csv, policy.npz, summary.json)
 ```
 
-Names follow :data:`sim.world.NAME_PATTERN` (lower-case letters, digits, ``-``, ``_``; at most
-64 characters), so a name is never a path: no ``..``, no slash, no dot, nothing outside ASCII.
-Every write goes through :func:`rlpr.policy.atomic_write_bytes` (a temporary file in the same
-folder, fsync, rename): a writer killed mid-save leaves the old file or the new one. Uploaded
-policies are loaded from a temporary file first and never kept when they do not load.
+Names follow :data:`sim.world.NAME_PATTERN` (:func:`app.storage_rules.check_name`), so a name
+is never a path. Every write goes through :func:`rlpr.policy.atomic_write_bytes` (a temporary
+file in the same folder, fsync, rename): a writer killed mid-save leaves the old file or the new
+one. Uploaded policies are loaded from a temporary file first and never kept when they do not
+load (:mod:`app.policy_archive`).
 
-Errors are :class:`StorageError` subclasses whose message names the problem; the web API maps
-them to 4xx answers, the CLI prints them.
+Errors are :class:`~app.storage_rules.StorageError` subclasses whose message names the problem;
+the web API maps them to 4xx answers, the CLI prints them. What is listed are the entries of
+:mod:`app.storage_entries`.
 """
 
 from __future__ import annotations
@@ -24,12 +25,9 @@ import os
 import re
 import threading
 import time
-import zipfile
-import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import platformdirs
 
@@ -38,123 +36,35 @@ try:
 except ImportError:  # Windows
     fcntl = None  # type: ignore[assignment]
 
-from rlpr.policy import MAX_POLICY_ARRAYS_BYTES, atomic_write_bytes, load_policy
+from app.policy_archive import load_policy_file
+from app.storage_entries import PolicyEntry, PolicyKind, RunDetail, RunEntry, WorldEntry
+from app.storage_rules import (
+    MAX_POLICY_UPLOAD,
+    RESERVED_NAMES,
+    AlreadyExists,
+    BrokenFile,
+    InvalidContent,
+    NotFound,
+    ReadOnly,
+    StorageError,
+    TooLarge,
+    check_name,
+)
+from rlpr.policy import atomic_write_bytes
 from rlpr.runs import read_config, read_curves
 from rlpr.training import TestBlock
-from rlpr.transfer import load_transferred
 from sim.atomic import TEMP_SUFFIX
 from sim.loading import WORLDS_DIR, WorldError, load_world, parse_world
-from sim.world import NAME_PATTERN, Problem, World
+from sim.world import NAME_PATTERN, World
 
-MAX_POLICY_UPLOAD = 64 * 1024 * 1024
-"""Largest policy file accepted for upload (64 MiB)."""
-MAX_POLICY_UNPACKED = MAX_POLICY_ARRAYS_BYTES
-"""Largest total the arrays of an uploaded policy may unpack to (no decompression bombs): the
-loaders' own limit, checked here before the archive is opened for them."""
-MAX_POLICY_MEMBERS = 16
 STALE_TEMP_SECONDS = 3600.0
 """A hidden ``*.tmp`` file this old is what a write left when its process died (writes take
 seconds): :meth:`Storage.remove_stale_temp_files` removes it."""
-RESERVED_NAMES = frozenset(
-    {"schema", "con", "prn", "aux", "nul"} | {f"{d}{i}" for d in ("com", "lpt") for i in range(10)}
-)
-"""Names no user file may take: ``schema`` is the route ``/api/worlds/schema``; the rest are
-device names on Windows."""
-
-Origin = Literal["built-in", "user"]
-PolicyKind = Literal["policy", "rlpr-only"]
 
 
 def default_data_dir() -> Path:
     """The per-user data folder (e.g. ``~/.local/share/rlpr-lab`` on Linux)."""
     return Path(platformdirs.user_data_dir("rlpr-lab", appauthor=False))
-
-
-class StorageError(ValueError):
-    """A request the data folder cannot carry out; the message says why."""
-
-    def __init__(self, message: str, problems: list[Problem] | None = None) -> None:
-        super().__init__(message)
-        self.problems = problems or []
-
-
-class BadName(StorageError):
-    """The name does not follow the safe pattern."""
-
-
-class NotFound(StorageError):
-    """No such world, policy or run."""
-
-
-class ReadOnly(StorageError):
-    """A shipped world: it cannot be changed or deleted."""
-
-
-class AlreadyExists(StorageError):
-    """Creating something under a name that is taken (or reserved, or built-in)."""
-
-
-class InvalidContent(StorageError):
-    """The uploaded world or policy does not load; ``problems`` says where for worlds."""
-
-
-class TooLarge(StorageError):
-    """Larger than the limit for its kind."""
-
-
-class BrokenFile(StorageError):
-    """A file in the data folder that no longer loads (edited by hand, say)."""
-
-
-def check_name(name: str, kind: str = "name", *, to_read: bool = False) -> str:
-    """``name`` when it follows the safe pattern, else :class:`BadName` saying what is wrong.
-    A reserved name is :class:`AlreadyExists` for a write, and :class:`NotFound` ``to_read``:
-    no file can have it (a GET of ``/api/worlds/con`` answered 409 Conflict)."""
-    if not isinstance(name, str) or not name.isascii() or not re.fullmatch(NAME_PATTERN, name):
-        shown = repr(name[:80]) + ("..." if len(name) > 80 else "")
-        raise BadName(
-            f"{kind} {shown}: expected 1 to 64 characters, lower-case letters a-z, digits, "
-            "'-' and '_', starting with a letter or digit (no dots, slashes or spaces)"
-        )
-    if name in RESERVED_NAMES:
-        if to_read:
-            raise NotFound(f"{kind} {name!r}: no such {kind} (the name is reserved: none has it)")
-        raise AlreadyExists(f"{kind} {name!r}: this name is reserved; choose another")
-    return name
-
-
-@dataclass(frozen=True)
-class WorldEntry:
-    name: str
-    origin: Origin
-    path: Path
-
-
-@dataclass(frozen=True)
-class PolicyEntry:
-    name: str
-    kind: PolicyKind | None  # None: the file no longer loads
-    size_bytes: int
-    modified: float  # POSIX seconds
-    meta: dict[str, Any] = field(default_factory=dict)
-    problem: str | None = None
-
-
-@dataclass(frozen=True)
-class RunEntry:
-    name: str
-    world: str | None
-    summary: dict[str, Any]
-    has_policy: bool
-    modified: float
-
-
-@dataclass(frozen=True)
-class RunDetail:
-    entry: RunEntry
-    config: dict[str, Any]
-    curves: list[TestBlock]
-    problems: list[str]
 
 
 class Storage:
@@ -352,7 +262,7 @@ class Storage:
         else:
             try:
                 _refuse_a_link(path, f"policy {path.stem!r}", "policies")
-                kind, meta = _load_policy_file(path)
+                kind, meta = load_policy_file(path)
                 problem = None
             except (InvalidContent, BrokenFile) as error:
                 where = _in_data_folder(path, "policies")
@@ -374,7 +284,7 @@ class Storage:
         try:
             atomic_write_bytes(staged, data)
             try:
-                kind, meta = _load_policy_file(staged)
+                kind, meta = load_policy_file(staged)
             except InvalidContent as error:
                 raise InvalidContent(str(error).replace(str(staged), f"policy {name!r}")) from None
             with self._writing():
@@ -481,54 +391,3 @@ def _read_json_object(path: Path) -> dict[str, Any]:
     except (OSError, ValueError, RecursionError):  # RecursionError: nested past the parser's depth
         return {}
     return data if isinstance(data, dict) else {}
-
-
-def _check_archive(path: Path) -> set[str]:
-    """Refuse archives numpy should not open: too many members, encrypted or unusual
-    compression, or arrays unpacking to more than :data:`MAX_POLICY_UNPACKED`. Returns the
-    member names. (Whether the arrays make a policy is for :mod:`rlpr.policy` and
-    :mod:`rlpr.transfer` to say; these limits are what they do not check.)"""
-    try:
-        with zipfile.ZipFile(path) as archive:
-            members = archive.infolist()
-    except zipfile.BadZipFile:
-        raise InvalidContent(f"{path}: expected an npz archive (a zip file), found other "
-                             "bytes") from None
-    except (OSError, ValueError, EOFError) as error:
-        raise InvalidContent(f"{path}: not a readable npz archive ({error})") from None
-    if len(members) > MAX_POLICY_MEMBERS:
-        raise InvalidContent(f"{path}: expected at most {MAX_POLICY_MEMBERS} arrays, "
-                             f"found {len(members)}")
-    for member in members:
-        if member.flag_bits & 0x1:
-            raise InvalidContent(f"{path}: {member.filename!r}: expected plain arrays, "
-                                 "found an encrypted member")
-        if member.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
-            raise InvalidContent(f"{path}: {member.filename!r}: expected stored or deflated "
-                                 f"arrays, found compression method {member.compress_type}")
-    unpacked = sum(member.file_size for member in members)
-    if unpacked > MAX_POLICY_UNPACKED:
-        raise InvalidContent(f"{path}: arrays unpack to {unpacked} bytes; at most "
-                             f"{MAX_POLICY_UNPACKED}")
-    return {member.filename for member in members}
-
-
-# What numpy and zipfile raise for damaged archives besides ValueError (load_policy and
-# load_transferred turn most of them into ValueError already).
-_ARCHIVE_ERRORS = (ValueError, OSError, EOFError, KeyError, RuntimeError, NotImplementedError,
-                   zipfile.BadZipFile, zlib.error, MemoryError, OverflowError)
-
-
-def _load_policy_file(path: Path) -> tuple[PolicyKind, dict[str, Any]]:
-    """Load ``path`` fully (no pickle) as a policy, or as an rlpr-only policy when it has
-    ``q_rlpr``; returns its kind and meta."""
-    members = _check_archive(path)
-    try:
-        if "q_rlpr.npy" in members:
-            _, meta = load_transferred(path)
-            return "rlpr-only", meta
-        return "policy", load_policy(path).meta
-    except _ARCHIVE_ERRORS as error:
-        text = str(error) if isinstance(error, ValueError) else \
-            f"not a readable npz archive ({type(error).__name__}: {error})"
-        raise InvalidContent(text if str(path) in text else f"{path}: {text}") from None

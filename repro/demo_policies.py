@@ -31,12 +31,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from rlpr.evaluation import EvalConfig, LoadedPolicy, evaluate, load_any_policy
-from rlpr.policy import POLICY_FORMAT, Policy
+from rlpr.policy import POLICY_FORMAT, RLPR_ONLY_KIND, Policy
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import QTable, table_from_rows
 from rlpr.runs import policy_meta
 from rlpr.training import TrainConfig, new_state, run_training, summary
-from rlpr.transfer import RLPR_ONLY_KIND, TransferredPolicy, vote_transfer
+from rlpr.transfer import TransferredPolicy, vote_transfer
 from sim.atomic import atomic_write_bytes
 from sim.config import SimConfig
 from sim.loading import load_world
@@ -220,7 +220,7 @@ def compact_policy_bytes(table: QTable, meta: dict[str, Any]) -> bytes:
 
 
 def rlpr_only_bytes(policy: TransferredPolicy, meta: dict[str, Any]) -> bytes:
-    """An "rlpr-only" file (``rlpr.transfer.save_transferred``'s keys), compressed."""
+    """An "rlpr-only" file (``rlpr.policy.save_transferred``'s keys), compressed."""
     text = json.dumps({**meta, "kind": RLPR_ONLY_KIND}, sort_keys=True)
     return _npz(format=np.array(POLICY_FORMAT), meta=np.array(text),
                 q_rlpr=np.asarray(policy.q, np.float64),

@@ -110,9 +110,9 @@ def initialise_from_run(state: Any, out: str, source: str, folder: Path,
     Tabular: a new row starts at Q'(o', a) (``table.init``; not in checkpoints, so set again
     on resume). GRLPR: the coarse tiling starts at Q' once (on resume it holds learned values).
     """
-    from rlpr.policy import Policy, load_policy
+    from rlpr.policy import Policy, load_policy, save_transferred
     from rlpr.training import initialise_from_transfer
-    from rlpr.transfer import policy_confidence, save_transferred, vote_transfer
+    from rlpr.transfer import policy_confidence, vote_transfer
 
     path = job_dir(out, "train", source) / "policy.npz"
     loaded = load_policy(path)

@@ -1,7 +1,7 @@
 """Whole episodes in compiled code: simulator, RLPR observation and Q(lambda) in one loop.
 
 Random draws come from one Generator in a fixed order, mirrored by the plain-Python twin in
-``rlpr/reference_learner.py``: at a reset the start pose, the episode's holes (if drawn per
+``rlpr/reference.py``: at a reset the start pose, the episode's holes (if drawn per
 episode) and the first observation, then the first action; at every step the motion, the
 next observation (if the episode goes on), then the next action.
 """

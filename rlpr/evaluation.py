@@ -35,11 +35,11 @@ from numba import njit
 from pydantic import BaseModel, ConfigDict, Field
 
 from rlpr.episodes import ReprParams, sense_key
-from rlpr.policy import load_policy
+from rlpr.policy import RLPR_ONLY_KIND, Policy, load_policy, load_transferred
 from rlpr.qlambda import greedy, q_values
 from rlpr.qtable import QTable, find, new_table
 from rlpr.regions import DEFAULT_NEAR_DEPTH, num_bits
-from rlpr.transfer import RLPR_ONLY_KIND, load_transferred
+from rlpr.transfer import TransferredPolicy
 from sim.arrays import WorldArrays, world_arrays
 from sim.config import COLLISION, GOAL, RUNNING, STATUS_NAMES, TIMEOUT, SimConfig, SimParams
 from sim.kernels.geometry import ray_cast
@@ -215,6 +215,20 @@ class LoadedPolicy(NamedTuple):
     variant: str
     kind: PolicyKind
 
+    @classmethod
+    def from_learned(cls, policy: Policy) -> LoadedPolicy:
+        """A tabular or GRLPR policy (``policy.npz``, or a training run's table)."""
+        return cls(policy.table, policy.grlpr, policy.variant,
+                   "grlpr" if policy.grlpr else "tabular")
+
+    @classmethod
+    def from_transferred(cls, transferred: TransferredPolicy, variant: str = "eq1",
+                         num_rays: int = SimConfig().num_rays) -> LoadedPolicy:
+        """A policy over psi_r alone: an empty table whose ``init`` is Q'(o', a)."""
+        table = new_table(num_rays + 1, transferred.num_actions, transferred.num_codes, rows=16)
+        table.init[:] = transferred.q  # every observation is unseen: Q = Q'(psi_r, a)
+        return cls(table, False, variant, "rlpr-only")
+
 
 def load_any_policy(path: str | Path) -> LoadedPolicy:
     """Read a ``policy.npz`` (tabular or GRLPR) or an rlpr-only file; ValueError if broken."""
@@ -231,11 +245,8 @@ def load_any_policy_with_meta(path: str | Path) -> tuple[LoadedPolicy, dict[str,
     _check_npz_file(Path(path), source)
     if _is_rlpr_only(Path(path), source):
         transferred, meta = load_transferred(path)
-        variant = _variant(meta, source)
-        num_rays = int(meta.get("num_rays", SimConfig().num_rays))
-        table = new_table(num_rays + 1, transferred.num_actions, transferred.num_codes, rows=16)
-        table.init[:] = transferred.q  # every observation is unseen: Q = Q'(psi_r, a)
-        loaded = LoadedPolicy(table, False, variant, "rlpr-only")
+        loaded = LoadedPolicy.from_transferred(transferred, _variant(meta, source),
+                                               int(meta.get("num_rays", SimConfig().num_rays)))
     else:
         try:
             policy = load_policy(Path(path))
@@ -245,9 +256,9 @@ def load_any_policy_with_meta(path: str | Path) -> tuple[LoadedPolicy, dict[str,
         meta = policy.meta
         if not isinstance(meta, dict):
             raise ValueError(f"{source}: key 'meta': expected a JSON object")
-        variant = _variant(meta, source)
-        loaded = LoadedPolicy(policy.table, policy.grlpr, variant,
-                              "grlpr" if policy.grlpr else "tabular")
+        _variant(meta, source)  # ValueError naming the file unless 'eq1' or 'split'
+        loaded = LoadedPolicy.from_learned(policy)
+    variant = loaded.variant
     expected = 1 << num_bits(variant)  # type: ignore[arg-type]
     if loaded.table.init.shape[0] != expected:
         raise ValueError(f"{source}: variant {variant!r} has {expected} psi_r codes, the file's "

@@ -1,29 +1,40 @@
-"""Learned policies on disk: ``policy.npz``, numpy arrays only, loaded without pickle.
+"""Policy files on disk, the one place their format is defined: numpy ``.npz`` archives of plain
+arrays, loaded without pickle. Every file has ``format`` (:data:`POLICY_FORMAT`) and ``meta``
+(a JSON string); see docs/architecture.md. Two kinds:
 
-Keys (see docs/architecture.md): ``format``, ``meta`` (a JSON string), ``obs_landmarks``
-(n, num_rays) int32, ``obs_rlpr`` (n,) int32, ``q`` (n, A) float64 (tabular values or
-GRLPR's fine tiling), ``coarse`` (2**bits, A) float64 (GRLPR's coarse tiling; zeros for a
-tabular policy).
+* a learned policy (:func:`save_policy`, :func:`load_policy`): ``obs_landmarks``
+  (n, num_rays) int32, ``obs_rlpr`` (n,) int32, ``q`` (n, A) float64 (tabular values or
+  GRLPR's fine tiling), ``coarse`` (2**bits, A) float64 (GRLPR's coarse tiling; zeros for a
+  tabular policy);
+* a transferred policy over psi_r alone, ``meta.kind = "rlpr-only"`` (:func:`save_transferred`,
+  :func:`load_transferred`; the equations that make one are :mod:`rlpr.transfer`): ``q_rlpr``
+  (2**bits, A) float64, ``support`` (2**bits,) int64 and ``has_data`` (2**bits, A) bool.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rlpr.qtable import QTable, table_from_rows
 from rlpr.regions import num_bits
-from sim.atomic import atomic_write_bytes
+from rlpr.transfer import TransferredPolicy, vote_transfer, weighted_transfer
+from sim.atomic import atomic_write, atomic_write_bytes
 from sim.config import SimConfig
 
 POLICY_FORMAT = "rlpr-lab-policy/1"
+"""The ``format`` value of every policy file (docs/architecture.md)."""
+RLPR_ONLY_KIND = "rlpr-only"
+"""The ``kind`` in ``meta`` of a policy over psi_r alone."""
 MAX_POLICY_BYTES = 256 * 1024 * 1024
 MAX_POLICY_ARRAYS_BYTES = 256 * 1024 * 1024
 """The most a policy file's arrays may hold, unpacked (the largest policy trained here is a
@@ -60,6 +71,13 @@ class Policy:
         """Q(o, a) of every visited observation (fine + coarse for GRLPR)."""
         _, codes, q = self.rows()
         return q + self.table.coarse[codes] if self.grlpr else q.copy()
+
+    def transferred(self, method: Literal["vote", "weighted"] = "vote") -> TransferredPolicy:
+        """pi' over psi_r alone from the visited observations: Eq. (5) (``"vote"``) or
+        Eq. (2) (``"weighted"``) of :mod:`rlpr.transfer`."""
+        _, codes, _ = self.rows()
+        transfer = vote_transfer if method == "vote" else weighted_transfer
+        return transfer(codes, self.effective_q(), self.table.coarse.shape[0])
 
 
 MAX_SCANS: int = next(m.max_length for m in SimConfig.model_fields["ray_angles"].metadata
@@ -270,3 +288,147 @@ def _table_from_arrays(landmarks: np.ndarray, codes: np.ndarray, q: np.ndarray,
         raise ValueError(f"{source}: obs_rlpr codes outside 0..{coarse.shape[0] - 1}")
     keys = np.concatenate([landmarks.astype(np.int32), codes.astype(np.int32)[:, None]], 1)
     return table_from_rows(keys, q.astype(np.float64), coarse.astype(np.float64))
+
+
+# --- the rlpr-only policy file ----------------------------------------------------------------
+
+
+def _is_power_of_two(n: int) -> bool:
+    return n >= 1 and n & (n - 1) == 0
+
+
+def save_transferred(
+    path: str | os.PathLike[str], policy: TransferredPolicy, meta: dict[str, Any]
+) -> None:
+    """Write ``policy`` as an "rlpr-only" policy file (docs/architecture.md), atomically.
+
+    Keys: ``format``, ``meta`` (JSON with ``kind = "rlpr-only"``), ``q_rlpr``, ``support``, and
+    ``has_data`` (not in the contract; :func:`load_transferred` does not require it). The file
+    is written to a temporary file in the same folder, fsynced, then moved over ``path``.
+    """
+    if meta.get("kind", RLPR_ONLY_KIND) != RLPR_ONLY_KIND:
+        raise ValueError(f"meta['kind']: expected {RLPR_ONLY_KIND!r}, got {meta['kind']!r}")
+    meta_text = json.dumps({**meta, "kind": RLPR_ONLY_KIND}, sort_keys=True)
+    q_rlpr = np.ascontiguousarray(policy.q, dtype=np.float64)
+    support = np.ascontiguousarray(policy.support, dtype=np.int64)
+    has_data = np.ascontiguousarray(policy.has_data, dtype=np.bool_)
+    _check_rlpr_arrays(q_rlpr, support, has_data, where="policy")
+    atomic_write(Path(path), lambda handle: np.savez(
+        handle,
+        format=np.array(POLICY_FORMAT),
+        meta=np.array(meta_text),
+        q_rlpr=q_rlpr,
+        support=support,
+        has_data=has_data,
+    ))
+
+
+def load_transferred(path: str | os.PathLike[str]) -> tuple[TransferredPolicy, dict[str, Any]]:
+    """Read an "rlpr-only" policy file; returns the policy and its meta.
+
+    Raises ``ValueError`` naming the file, the key, what was expected and what was found for
+    anything malformed; a missing file raises ``FileNotFoundError``.
+    """
+    where = str(path)
+    arrays = _read_npz(path, where)
+    for key in ("format", "meta", "q_rlpr", "support"):
+        if key not in arrays:
+            raise ValueError(f"{where}: missing key {key!r} (found {sorted(arrays)})")
+    fmt = _scalar_string(arrays["format"], where, "format")
+    if fmt != POLICY_FORMAT:
+        raise ValueError(f"{where}: key 'format': expected {POLICY_FORMAT!r}, got {fmt!r}")
+    meta = _parse_rlpr_meta(_scalar_string(arrays["meta"], where, "meta"), where)
+    q_rlpr, support = arrays["q_rlpr"], arrays["support"]
+    has_data = arrays.get("has_data")
+    if has_data is None:
+        has_data = q_rlpr != 0 if q_rlpr.ndim == 2 else np.zeros(q_rlpr.shape, dtype=bool)
+    _check_rlpr_arrays(q_rlpr, support, has_data, where=where)
+    policy = TransferredPolicy(q=q_rlpr, support=support, has_data=has_data)
+    if "num_actions" in meta and meta["num_actions"] != policy.num_actions:
+        raise ValueError(
+            f"{where}: meta 'num_actions' is {meta['num_actions']!r} "
+            f"but 'q_rlpr' has {policy.num_actions} columns"
+        )
+    return policy, meta
+
+
+def _read_npz(path: str | os.PathLike[str], where: str) -> dict[str, NDArray[Any]]:
+    if Path(path).is_file():
+        if not zipfile.is_zipfile(path):  # np.load would try a .npy array or a pickle
+            with open(path, "rb") as stream:
+                npy = stream.read(6) == b"\x93NUMPY"
+            raise ValueError(f"{where}: expected an npz policy file (a zip archive), "
+                             + ("got a single .npy array" if npy else "found other bytes"))
+        check_arrays(Path(path), where)
+    try:
+        data = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
+        raise ValueError(
+            f"{where}: expected an npz policy file, could not read it: {error}"
+        ) from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"{where}: expected an npz policy file, got a single .npy array")
+    with data:
+        try:
+            return {key: data[key] for key in data.files}
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
+            raise ValueError(
+                f"{where}: expected plain arrays (no pickled objects), could not read: {error}"
+            ) from None
+
+
+def _scalar_string(value: NDArray[Any], where: str, key: str) -> str:
+    if value.shape != () or value.dtype.kind != "U":
+        raise ValueError(
+            f"{where}: key {key!r}: expected a string, got dtype {value.dtype} shape {value.shape}"
+        )
+    return str(value)
+
+
+def _parse_rlpr_meta(text: str, where: str) -> dict[str, Any]:
+    meta = parse_meta_json(text, where)
+    if not isinstance(meta, dict):
+        raise ValueError(f"{where}: key 'meta': expected a JSON object, got {type(meta).__name__}")
+    check_meta(meta, where)
+    if meta.get("kind") != RLPR_ONLY_KIND:
+        raise ValueError(
+            f"{where}: key 'meta': expected kind {RLPR_ONLY_KIND!r}, got {meta.get('kind')!r}"
+        )
+    return meta
+
+
+def _check_rlpr_arrays(
+    q_rlpr: NDArray[Any], support: NDArray[Any], has_data: NDArray[Any], where: str
+) -> None:
+    """Dtypes, shapes and consistency of the three arrays of an rlpr-only policy."""
+    if q_rlpr.dtype != np.float64 or q_rlpr.ndim != 2 or q_rlpr.shape[1] == 0:
+        raise ValueError(
+            f"{where}: key 'q_rlpr': expected float64 (2**bits, A) with A >= 1, "
+            f"got {q_rlpr.dtype} {q_rlpr.shape}"
+        )
+    num_codes = q_rlpr.shape[0]
+    if not _is_power_of_two(num_codes):
+        raise ValueError(f"{where}: key 'q_rlpr': expected 2**bits rows, got {num_codes}")
+    if not np.isfinite(q_rlpr).all():
+        raise ValueError(f"{where}: key 'q_rlpr': expected finite values, found NaN or infinity")
+    if support.dtype != np.int64 or support.shape != (num_codes,):
+        raise ValueError(
+            f"{where}: key 'support': expected int64 ({num_codes},), "
+            f"got {support.dtype} {support.shape}"
+        )
+    if (support < 0).any():
+        raise ValueError(f"{where}: key 'support': expected counts >= 0, found {support.min()}")
+    if has_data.dtype != np.bool_ or has_data.shape != q_rlpr.shape:
+        raise ValueError(
+            f"{where}: key 'has_data': expected bool {q_rlpr.shape}, "
+            f"got {has_data.dtype} {has_data.shape}"
+        )
+    if (q_rlpr[~has_data] != 0).any():
+        raise ValueError(f"{where}: key 'q_rlpr': found non-zero values where 'has_data' is False")
+    if (has_data.any(axis=1) != (support > 0)).any():
+        raise ValueError(
+            f"{where}: key 'support': expected > 0 exactly for the codes with data, found "
+            f"{int((has_data.any(axis=1) != (support > 0)).sum())} codes that disagree"
+        )

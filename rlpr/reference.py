@@ -1,12 +1,28 @@
-"""The plain-Python twin of the compiled learner (:mod:`rlpr.episodes`), used by tests.
+"""The plain, obviously-right twins of ``rlpr``'s compiled code, used by tests.
 
-Watkins' Q(lambda) written top to bottom as in Sutton & Barto (1998), Fig. 7.14, over Python
-dicts, in the feature form of linear function approximation: Q(o, a) is the sum of the weights
-of the features active in (o, a): the fine feature (psi, a), and for GRLPR the coarse feature
-(psi_r, a). Eligibility traces belong to features, so replacing traces set a coarse feature's
-trace to 1 however many observations with that psi_r were visited. It shares only the simulator
-(``sim.kernels``: starts, sensing, motion) and ``rlpr.kernels.rlpr_code`` with the fast learner,
-so a test comparing the two checks the learner, not the simulator.
+Two twins, each sharing as little as it can with what it checks:
+
+* :func:`reference_rlpr_code`, the slow twin of ``rlpr/kernels.py``: psi_r with shapely;
+* :func:`reference_learn` and :func:`reference_greedy` over a :class:`ReferenceTable`, the
+  plain-Python twin of the compiled learner (:mod:`rlpr.episodes`).
+
+**psi_r.** Builds shapely polygons from the region data of ``rlpr/regions.py`` and applies the
+paper's definitions literally, one segment at a time:
+
+* tau(i): some segment intersects region i;
+* tau'(i): some single segment intersects both R(i+1) and R(i).
+
+It shares no geometry code with the kernel (which tests boundary rays and clips against
+boxes). The unbounded regions R1..R8 are cut far enough out that every segment fits inside.
+
+**The learner.** Watkins' Q(lambda) written top to bottom as in Sutton & Barto (1998),
+Fig. 7.14, over Python dicts, in the feature form of linear function approximation: Q(o, a) is
+the sum of the weights of the features active in (o, a): the fine feature (psi, a), and for
+GRLPR the coarse feature (psi_r, a). Eligibility traces belong to features, so replacing traces
+set a coarse feature's trace to 1 however many observations with that psi_r were visited. It
+shares only the simulator (``sim.kernels``: starts, sensing, motion) and
+``rlpr.kernels.rlpr_code`` with the fast learner, so a test comparing the two checks the
+learner, not the simulator.
 
 Random draws come from one numpy Generator in the order fixed by :mod:`rlpr.episodes` (numba's
 ``random()``, ``integers()`` and ``standard_normal()`` streams equal numpy's): at a reset the
@@ -21,18 +37,60 @@ differently by one rounding would send the two runs apart for good.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from shapely.geometry import LineString, Polygon
 
 from rlpr.episodes import ReprParams
 from rlpr.kernels import rlpr_code
 from rlpr.qlambda import LearnParams
 from rlpr.qtable import QTable
+from rlpr.regions import NEAR, RegionConfig, Variant, regions, tau_prime_pairs
 from sim.arrays import WorldArrays
 from sim.config import COLLISION, GOAL, RUNNING, SimParams
 from sim.kernels.robot import random_start
 from sim.kernels.sensing import SensorBuffers, advance, draw_episode_holes, observe
+
+# --- psi_r with shapely (the twin of rlpr/kernels.py) -----------------------------------------
+
+
+def _region_polygons(variant: Variant, config: RegionConfig) -> dict[str, Polygon]:
+    return {reg.name: Polygon(reg.vertices) for reg in regions(variant, config)}
+
+
+def _as_segments(lines: np.ndarray | Iterable[Sequence[float]]) -> list[tuple[float, ...]]:
+    return [tuple(float(v) for v in row) for row in lines]
+
+
+def reference_rlpr_code(
+    lines: np.ndarray | Iterable[Sequence[float]],
+    variant: Variant = "eq1",
+    config: RegionConfig | None = None,
+) -> int:
+    """psi_r of the segments ``lines`` (rows ``(x0, y0, x1, y1)``, robot frame, all valid)."""
+    config = config or RegionConfig()
+    segments = _as_segments(lines)
+    reach = max((abs(v) for seg in segments for v in seg), default=0.0)
+    if reach >= config.outer_extent:  # the kernel's R1..R8 are unbounded
+        config = config.model_copy(update={"outer_extent": 2.0 * reach + 1.0})
+    polys = _region_polygons(variant, config)
+    pairs = tau_prime_pairs(variant)
+    code = 0
+    for x0, y0, x1, y1 in segments:
+        seg = LineString([(x0, y0), (x1, y1)])
+        touched = {name for name, poly in polys.items() if seg.intersects(poly)}
+        for k, (outer, inner) in enumerate(pairs):
+            if outer in touched and inner in touched:
+                code |= 1 << k
+        for j, name in enumerate(NEAR):
+            if name in touched:
+                code |= 1 << (len(pairs) + j)
+    return code
+
+
+# --- the learner (the twin of rlpr/episodes.py) -----------------------------------------------
 
 ObsKey = tuple[int, ...]  # (c1, ..., c7, psi_r)
 Feature = tuple[str, ObsKey | int, int]  # ("fine", psi, a) or ("coarse", psi_r, a)

@@ -20,6 +20,7 @@ from rlpr.episodes import ReprParams, greedy_episodes, learn_episodes, new_stats
 from rlpr.qlambda import LearnConfig, new_traces
 from rlpr.qtable import QTable, ensure_room, new_table
 from rlpr.regions import DEFAULT_NEAR_DEPTH, RegionConfig, Variant, num_bits
+from rlpr.transfer import initial_q_from_transfer
 from sim.arrays import world_arrays
 from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
 from sim.kernels.robot import random_start
@@ -74,8 +75,9 @@ def initialise_from_transfer(state: TrainState, q_prime: np.ndarray, *, resumed:
                              source: str = "the transferred policy") -> None:
     """Start unseen observations at Q'(o', a) (end of Section 5.2); ValueError if it does not fit.
 
-    Tabular: a new row starts at Q'(o', a) (``table.init``; not learned and not in
-    checkpoints, so it is set again on resume). GRLPR: the coarse tiling starts at Q' once
+    The start values are :func:`rlpr.transfer.initial_q_from_transfer` of every psi_r code.
+    Tabular: a new row starts at them (``table.init``, by psi_r; not learned and not in
+    checkpoints, so it is set again on resume). GRLPR: the coarse tiling starts at them once
     (Q = fine (0) + coarse); on resume it already holds learned values.
     """
     needed = state.table.init.shape
@@ -83,11 +85,12 @@ def initialise_from_transfer(state: TrainState, q_prime: np.ndarray, *, resumed:
         raise ValueError(f"{source}: a policy for {q_prime.shape[0]} psi_r codes and "
                          f"{q_prime.shape[1]} actions; this run needs {needed[0]} and "
                          f"{needed[1]} (check the RLPR variant)")
+    start = initial_q_from_transfer(np.arange(needed[0]), q_prime)
     if state.config.learn.grlpr:
         if not resumed:
-            state.table.coarse[:] = q_prime
+            state.table.coarse[:] = start
     else:
-        state.table.init[:] = q_prime
+        state.table.init[:] = start
 
 
 def repr_params(config: TrainConfig) -> ReprParams:

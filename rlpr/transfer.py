@@ -5,6 +5,7 @@ vector, ``o'`` the psi_r code. Transfer drops ``c``: for every RLPR code o' it a
 observations with that o' say about each action, giving Q'(o', a) over all ``num_codes = 2**bits``
 codes. The functions here are pure and vectorised (``np.bincount`` over the slot ``o' * A + a``);
 ``docs/transfer.md`` states the equations as implemented and which readings of the paper are ours.
+Saving and loading a transferred policy (the "rlpr-only" file) is :mod:`rlpr.policy`'s.
 
 Convention throughout [paper]: ``Q = 0`` means "no information" (the table is zero-initialised),
 so zero entries are never counted as data.
@@ -12,24 +13,10 @@ so zero entries are never counted as data.
 
 from __future__ import annotations
 
-import json
-import os
-import zipfile
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-from rlpr.policy import check_arrays, check_meta, parse_meta_json
-from sim.atomic import atomic_write
-
-POLICY_FORMAT = "rlpr-lab-policy/1"
-"""The ``format`` value of every policy file (docs/architecture.md)."""
-
-RLPR_ONLY_KIND = "rlpr-only"
-"""The ``kind`` in ``meta`` of a policy over psi_r alone."""
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -232,156 +219,13 @@ def policy_confidence(q_prime: ArrayLike, has_data: ArrayLike | None = None) -> 
 # --- transfer-initialised learning ------------------------------------------------------------
 
 
-def initialise_from_transfer(obs_rlpr_new: ArrayLike, q_prime: ArrayLike) -> FloatArray:
+def initial_q_from_transfer(obs_rlpr_new: ArrayLike, q_prime: ArrayLike) -> FloatArray:
     """Initial Q((c, o'), a) = Q'(o', a) for unvisited observations (end of Section 5.2).
 
     ``obs_rlpr_new`` ``(n,)`` are the psi_r codes of observations seen for the first time;
     returns a new ``(n, A) float64`` array the learner writes into its table.
+    :func:`rlpr.training.initialise_from_transfer` starts a training run with these values.
     """
     values = _as_q(q_prime, name="q_prime")
     codes = _as_codes(obs_rlpr_new, values.shape[0], name="obs_rlpr_new")
     return values[codes]
-
-
-# --- the rlpr-only policy file ----------------------------------------------------------------
-
-
-def _is_power_of_two(n: int) -> bool:
-    return n >= 1 and n & (n - 1) == 0
-
-
-def save_transferred(
-    path: str | os.PathLike[str], policy: TransferredPolicy, meta: dict[str, Any]
-) -> None:
-    """Write ``policy`` as an "rlpr-only" policy file (docs/architecture.md), atomically.
-
-    Keys: ``format``, ``meta`` (JSON with ``kind = "rlpr-only"``), ``q_rlpr``, ``support``, and
-    ``has_data`` (not in the contract; :func:`load_transferred` does not require it). The file
-    is written to a temporary file in the same folder, fsynced, then moved over ``path``.
-    """
-    if meta.get("kind", RLPR_ONLY_KIND) != RLPR_ONLY_KIND:
-        raise ValueError(f"meta['kind']: expected {RLPR_ONLY_KIND!r}, got {meta['kind']!r}")
-    meta_text = json.dumps({**meta, "kind": RLPR_ONLY_KIND}, sort_keys=True)
-    q_rlpr = np.ascontiguousarray(policy.q, dtype=np.float64)
-    support = np.ascontiguousarray(policy.support, dtype=np.int64)
-    has_data = np.ascontiguousarray(policy.has_data, dtype=np.bool_)
-    _check_arrays(q_rlpr, support, has_data, where="policy")
-    atomic_write(Path(path), lambda handle: np.savez(
-        handle,
-        format=np.array(POLICY_FORMAT),
-        meta=np.array(meta_text),
-        q_rlpr=q_rlpr,
-        support=support,
-        has_data=has_data,
-    ))
-
-
-def load_transferred(path: str | os.PathLike[str]) -> tuple[TransferredPolicy, dict[str, Any]]:
-    """Read an "rlpr-only" policy file; returns the policy and its meta.
-
-    Raises ``ValueError`` naming the file, the key, what was expected and what was found for
-    anything malformed; a missing file raises ``FileNotFoundError``.
-    """
-    where = str(path)
-    arrays = _read_npz(path, where)
-    for key in ("format", "meta", "q_rlpr", "support"):
-        if key not in arrays:
-            raise ValueError(f"{where}: missing key {key!r} (found {sorted(arrays)})")
-    fmt = _scalar_string(arrays["format"], where, "format")
-    if fmt != POLICY_FORMAT:
-        raise ValueError(f"{where}: key 'format': expected {POLICY_FORMAT!r}, got {fmt!r}")
-    meta = _parse_meta(_scalar_string(arrays["meta"], where, "meta"), where)
-    q_rlpr, support = arrays["q_rlpr"], arrays["support"]
-    has_data = arrays.get("has_data")
-    if has_data is None:
-        has_data = q_rlpr != 0 if q_rlpr.ndim == 2 else np.zeros(q_rlpr.shape, dtype=bool)
-    _check_arrays(q_rlpr, support, has_data, where=where)
-    policy = TransferredPolicy(q=q_rlpr, support=support, has_data=has_data)
-    if "num_actions" in meta and meta["num_actions"] != policy.num_actions:
-        raise ValueError(
-            f"{where}: meta 'num_actions' is {meta['num_actions']!r} "
-            f"but 'q_rlpr' has {policy.num_actions} columns"
-        )
-    return policy, meta
-
-
-def _read_npz(path: str | os.PathLike[str], where: str) -> dict[str, NDArray[Any]]:
-    if Path(path).is_file():
-        if not zipfile.is_zipfile(path):  # np.load would try a .npy array or a pickle
-            with open(path, "rb") as stream:
-                npy = stream.read(6) == b"\x93NUMPY"
-            raise ValueError(f"{where}: expected an npz policy file (a zip archive), "
-                             + ("got a single .npy array" if npy else "found other bytes"))
-        check_arrays(Path(path), where)
-    try:
-        data = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
-        raise ValueError(
-            f"{where}: expected an npz policy file, could not read it: {error}"
-        ) from None
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise ValueError(f"{where}: expected an npz policy file, got a single .npy array")
-    with data:
-        try:
-            return {key: data[key] for key in data.files}
-        except (OSError, EOFError, ValueError, zipfile.BadZipFile) as error:
-            raise ValueError(
-                f"{where}: expected plain arrays (no pickled objects), could not read: {error}"
-            ) from None
-
-
-def _scalar_string(value: NDArray[Any], where: str, key: str) -> str:
-    if value.shape != () or value.dtype.kind != "U":
-        raise ValueError(
-            f"{where}: key {key!r}: expected a string, got dtype {value.dtype} shape {value.shape}"
-        )
-    return str(value)
-
-
-def _parse_meta(text: str, where: str) -> dict[str, Any]:
-    meta = parse_meta_json(text, where)
-    if not isinstance(meta, dict):
-        raise ValueError(f"{where}: key 'meta': expected a JSON object, got {type(meta).__name__}")
-    check_meta(meta, where)
-    if meta.get("kind") != RLPR_ONLY_KIND:
-        raise ValueError(
-            f"{where}: key 'meta': expected kind {RLPR_ONLY_KIND!r}, got {meta.get('kind')!r}"
-        )
-    return meta
-
-
-def _check_arrays(
-    q_rlpr: NDArray[Any], support: NDArray[Any], has_data: NDArray[Any], where: str
-) -> None:
-    """Dtypes, shapes and consistency of the three arrays of an rlpr-only policy."""
-    if q_rlpr.dtype != np.float64 or q_rlpr.ndim != 2 or q_rlpr.shape[1] == 0:
-        raise ValueError(
-            f"{where}: key 'q_rlpr': expected float64 (2**bits, A) with A >= 1, "
-            f"got {q_rlpr.dtype} {q_rlpr.shape}"
-        )
-    num_codes = q_rlpr.shape[0]
-    if not _is_power_of_two(num_codes):
-        raise ValueError(f"{where}: key 'q_rlpr': expected 2**bits rows, got {num_codes}")
-    if not np.isfinite(q_rlpr).all():
-        raise ValueError(f"{where}: key 'q_rlpr': expected finite values, found NaN or infinity")
-    if support.dtype != np.int64 or support.shape != (num_codes,):
-        raise ValueError(
-            f"{where}: key 'support': expected int64 ({num_codes},), "
-            f"got {support.dtype} {support.shape}"
-        )
-    if (support < 0).any():
-        raise ValueError(f"{where}: key 'support': expected counts >= 0, found {support.min()}")
-    if has_data.dtype != np.bool_ or has_data.shape != q_rlpr.shape:
-        raise ValueError(
-            f"{where}: key 'has_data': expected bool {q_rlpr.shape}, "
-            f"got {has_data.dtype} {has_data.shape}"
-        )
-    if (q_rlpr[~has_data] != 0).any():
-        raise ValueError(f"{where}: key 'q_rlpr': found non-zero values where 'has_data' is False")
-    if (has_data.any(axis=1) != (support > 0)).any():
-        raise ValueError(
-            f"{where}: key 'support': expected > 0 exactly for the codes with data, found "
-            f"{int((has_data.any(axis=1) != (support > 0)).sum())} codes that disagree"
-        )

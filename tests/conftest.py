@@ -32,3 +32,25 @@ def web_settings(tmp_path: Path) -> WebSettings:
 def live_app(web_settings: WebSettings) -> Iterator[LiveApp]:
     with serve_in_thread(web_settings) as live:
         yield live
+
+
+SLOW_DEFAULT_SECONDS = 10.0
+"""What a test marked ``@pytest.mark.slow`` without ``seconds=`` is taken to last."""
+
+
+def expected_seconds(item: pytest.Item) -> float:
+    """How long ``item`` is expected to take: ``@pytest.mark.slow(seconds=N)`` says so (the
+    durations the suite prints, ``--durations``, tell what to write there); other browser
+    tests a few seconds each, the rest well under one."""
+    mark = item.get_closest_marker("slow")
+    if mark is not None:
+        return float(mark.kwargs.get("seconds", SLOW_DEFAULT_SECONDS))
+    return 3.0 if item.get_closest_marker("browser") is not None else 0.0
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Longest first (stable otherwise): on both cores (``-n auto --dist load
+    --maxschedchunk 1``) an idle worker takes the next test in this order, so the long tests
+    start at once and the short ones fill in around them, instead of one long test starting
+    last and keeping the run waiting."""
+    items.sort(key=lambda item: -expected_seconds(item))

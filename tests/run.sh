@@ -24,6 +24,6 @@ warmup=$!
 .venv/bin/ruff check .
 .venv/bin/mypy
 wait "$warmup"
-# both cores: one pytest worker per core, each with its own Chromium; a module's tests stay on
-# one worker (--dist loadscope), so a module-scoped app and browser start once
-.venv/bin/pytest -n "${PYTEST_WORKERS:-auto}" --dist loadscope --durations=15 "$@"
+# both cores: one pytest worker per core, each with its own Chromium; an idle worker takes the
+# next test, longest first (tests/conftest.py), so neither core waits for the other at the end
+.venv/bin/pytest -n "${PYTEST_WORKERS:-auto}" --dist load --maxschedchunk 1 --durations=15 "$@"

@@ -19,7 +19,8 @@ from fastapi import Depends, HTTPException, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from app.api.guard import foreign_origin
-from app.storage import Storage, check_name
+from app.storage import Storage
+from app.storage_rules import check_name
 from sim.world import NAME_PATTERN
 
 _bearer = HTTPBearer(
@@ -117,7 +118,7 @@ WriteAccess = Depends(require_write_access)
 def name_check(kind: str, stored_as: str = "") -> Callable[[Request, str], str]:
     """The dependency of a ``{name}`` path parameter of ``kind`` (world, policy, run), for
     ``Annotated[str, Depends(name_check(kind))]``: documented with the safe-name pattern and
-    checked by :func:`app.storage.check_name` before any body is read."""
+    checked by :func:`app.storage_rules.check_name` before any body is read."""
     note = f" (stored as {stored_as})" if stored_as else ""
     described = Path(description=f"A {kind} name: lower-case letters, digits, '-' and '_', 1 "
                      f"to 64 characters{note}.", json_schema_extra={"pattern": NAME_PATTERN})

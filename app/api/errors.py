@@ -19,7 +19,7 @@ from pydantic import BaseModel, Field
 from starlette.exceptions import HTTPException
 from starlette.requests import ClientDisconnect
 
-from app.storage import (
+from app.storage_rules import (
     AlreadyExists,
     BadName,
     BrokenFile,

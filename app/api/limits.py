@@ -12,7 +12,7 @@ import json
 from fastapi import Request
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from app.storage import TooLarge
+from app.storage_rules import TooLarge
 
 
 class BadLength(ValueError):

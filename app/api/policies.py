@@ -1,8 +1,8 @@
 """``/api/policies``: list, download, upload and delete policy files (``.npz``, no pickle).
 
-An upload is size-capped (:data:`app.storage.MAX_POLICY_UPLOAD`), written to a temporary file
-and loaded there with ``allow_pickle=False`` (:func:`rlpr.policy.load_policy`, or
-:func:`rlpr.transfer.load_transferred` for an rlpr-only file); only a file that loads is kept.
+An upload is size-capped (:data:`app.storage_rules.MAX_POLICY_UPLOAD`), written to a temporary
+file and loaded there with ``allow_pickle=False`` (:func:`rlpr.policy.load_policy`, or
+:func:`rlpr.policy.load_transferred` for an rlpr-only file); only a file that loads is kept.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from app.api.deps import StorageDep, WriteAccess, name_check
 from app.api.errors import ERROR_RESPONSES
 from app.api.guard import media_type
 from app.api.limits import read_body
-from app.storage import MAX_POLICY_UPLOAD, AlreadyExists, PolicyEntry
+from app.storage_entries import PolicyEntry
+from app.storage_rules import MAX_POLICY_UPLOAD, AlreadyExists
 
 router = APIRouter(prefix="/api/policies", tags=["policies"], responses=ERROR_RESPONSES)
 

@@ -14,7 +14,7 @@ from pydantic import BaseModel, Field
 
 from app.api.deps import StorageDep, name_check
 from app.api.errors import ERROR_RESPONSES
-from app.storage import RunEntry
+from app.storage_entries import RunEntry
 
 router = APIRouter(prefix="/api/runs", tags=["runs"], responses=ERROR_RESPONSES)
 

@@ -20,12 +20,12 @@ from app.web.session.session import (
     Pause,
     Play,
     Reset,
-    SessionState,
     SetReading,
     SetSpeed,
     Step,
 )
 from app.web.session.session_reading import check_reading
+from app.web.session.session_state import SessionState
 from app.web.session.world_view import all_world_names
 from app.web.teaching.demos import DEMOS
 from app.web.teaching.folders import lesson_label

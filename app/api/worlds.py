@@ -17,7 +17,8 @@ from app.api.deps import State, StorageDep, WriteAccess, name_check
 from app.api.errors import ERROR_RESPONSES
 from app.api.guard import media_type
 from app.api.limits import read_body
-from app.storage import InvalidContent, WorldEntry
+from app.storage_entries import WorldEntry
+from app.storage_rules import InvalidContent
 from sim.loading import MAX_FILE_BYTES
 from sim.world import Problem, World, world_schema_text
 

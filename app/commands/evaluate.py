@@ -9,9 +9,16 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from app.commands import compile_first, folder_arg, path_arg
-from app.commands.readings import add_reading_argument, reading_arg
-from app.commands.train import add_world_and_noise_arguments, load_world_arg, sim_config_from_args
+from app.commands import compile_first
+from app.commands.args import (
+    add_reading_argument,
+    add_world_and_noise_arguments,
+    folder_arg,
+    load_world_arg,
+    path_arg,
+    reading_arg,
+    sim_config_from_args,
+)
 from app.errors import UserError, first_line
 
 

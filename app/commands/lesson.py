@@ -6,8 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from app.commands import path_arg
-from app.commands.world import add_data_dir_argument
+from app.commands.args import add_data_dir_argument, path_arg
 
 
 def register(subparsers: Any) -> None:
@@ -72,7 +71,7 @@ def _scene_problems(lesson: Any, source: str, data_dir: Path | None) -> list[str
     """What the names alone do not show: a named world that does not load, and a pose off
     the world or on a wall (the step's world, or the last one an earlier step named; a step
     before any world is named runs in whatever world the tab has, and is not checked)."""
-    from app.commands.world import load_named_world
+    from app.commands.args import load_named_world
     from sim.arrays import world_arrays
     from sim.config import SimConfig
     from sim.loading import WorldError

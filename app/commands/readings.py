@@ -1,12 +1,10 @@
-"""``rlpr-lab readings``: the named readings of the paper's unstated numbers, side by side;
-and the ``--reading NAME`` option the other commands share."""
+"""``rlpr-lab readings``: the named readings of the paper's unstated numbers, side by side
+(the ``--reading NAME`` option the other commands share is :mod:`app.commands.args`'s)."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
-
-from app.errors import UserError
 
 
 def register(subparsers: Any) -> None:
@@ -20,23 +18,6 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the readings as JSON")
     p.set_defaults(run=run)
-
-
-def add_reading_argument(parser: argparse.ArgumentParser, help_text: str) -> None:
-    from rlpr.readings import reading_names
-
-    parser.add_argument("--reading", metavar="NAME", choices=reading_names(), default=None,
-                        help=f"{help_text} (one of: {', '.join(reading_names())})")
-
-
-def reading_arg(name: str | None) -> Any:
-    """The :class:`~rlpr.readings.Reading` named by ``--reading`` (default: the default one)."""
-    from rlpr.readings import DEFAULT_READING, get_reading
-
-    try:
-        return get_reading(name or DEFAULT_READING)
-    except ValueError as error:
-        raise UserError(f"--reading: {error}") from None
 
 
 def run(args: argparse.Namespace) -> int:

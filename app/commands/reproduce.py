@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.commands import compile_first, path_arg
-from app.commands.train import make_out_dir
+from app.commands import compile_first
+from app.commands.args import make_out_dir, path_arg
 from app.errors import UserError
 from rlpr.readings import DEFAULT_READING, get_reading, reading_names
 

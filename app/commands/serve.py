@@ -15,8 +15,7 @@ from urllib.parse import quote
 
 import uvicorn
 
-from app.commands import folder_arg
-from app.commands.readings import add_reading_argument, reading_arg
+from app.commands.args import add_reading_argument, folder_arg, reading_arg
 from app.errors import UserError
 
 

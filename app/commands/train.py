@@ -10,8 +10,19 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from app.commands import compile_first, folder_arg, path_arg
-from app.commands.readings import add_reading_argument, reading_arg
+from app.commands import compile_first
+from app.commands.args import (
+    add_reading_argument,
+    add_world_and_noise_arguments,
+    first_problem,
+    folder_arg,
+    load_world_arg,
+    make_out_dir,
+    path_arg,
+    reading_arg,
+    refuse_folders,
+    sim_config_from_args,
+)
 from app.errors import UserError, first_line
 
 
@@ -56,50 +67,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(run=run)
 
 
-def add_world_and_noise_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--world", default="office", help="world name or JSON file (default office)")
-    noise = p.add_mutually_exclusive_group()
-    noise.add_argument("--perfect-lines", action="store_true",
-                       help="perfect line detection (the default)")
-    noise.add_argument("--rho", type=int, metavar="R", help="line detection noise level rho")
-    p.add_argument("--prolong", type=float, metavar="M", default=0.0,
-                   help="prolong each detected line by M metres at both ends (paper: a few cm)")
-    p.add_argument("--sigma", type=float, default=1.0, metavar="S",
-                   help="landmark reliability: each scan is right with probability S (default 1)")
-    p.add_argument("--escape-actions", action="store_true",
-                   help="add the spin and back-up escape actions of Section 5.3")
-
-
-def load_world_arg(name: str, data_dir: Path | None = None):
-    """A shipped world, a user world of ``data_dir`` (default: the per-user data folder), or
-    a world file, by ``--world``."""
-    from app.commands.world import load_named_world
-    from sim.loading import WorldError
-
-    try:
-        return load_named_world(name, data_dir)
-    except WorldError as error:
-        raise UserError(str(error) or f"cannot load world {name!r}") from None
-
-
-def sim_config_from_args(args: argparse.Namespace, reading: Any = None):
-    """The simulator of ``reading`` (default: the default reading) with the command line's
-    noise settings."""
-    reading = reading or reading_arg(None)
-    try:
-        return reading.sim(rho=args.rho, prolongation=args.prolong, sigma=args.sigma,
-                           escape_actions=args.escape_actions)
-    except ValidationError as error:
-        raise UserError(_first_problem(error)) from None
-
-
-def _first_problem(error: ValidationError) -> str:
-    problem = error.errors()[0]
-    names = {"rho": "--rho", "prolongation": "--prolong", "sigma": "--sigma"}
-    where = ".".join(str(p) for p in problem["loc"])
-    return f"{names.get(where, where)}: {problem['msg']} (got {problem.get('input')!r})"
-
-
 def _train_config(args: argparse.Namespace):
     from rlpr.training import TrainConfig
 
@@ -113,13 +80,13 @@ def _train_config(args: argparse.Namespace):
             learn=reading.learn(grlpr=args.grlpr, accumulating=args.accumulating, **learn),
         )
     except ValidationError as error:
-        raise UserError("--" + _first_problem(error).lstrip("-")) from None
+        raise UserError("--" + first_problem(error).lstrip("-")) from None
 
 
 def _apply_init(state: Any, path: Path, resumed: bool) -> None:
     """Start unseen observations at Q'(o', a) from a transferred policy file."""
+    from rlpr.policy import load_transferred
     from rlpr.training import initialise_from_transfer
-    from rlpr.transfer import load_transferred
 
     if not path.is_file():
         raise UserError(f"--init-from: {path}: " + ("a folder, not a policy file" if path.is_dir()
@@ -170,33 +137,6 @@ RUN_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "checkpo
 """What a training run's folder holds (any one of them: a run is there)."""
 RESULT_FILES = ("config.json", "policy.npz", "curves.csv", "summary.json", "curves.png")
 """The files a run writes into its folder."""
-
-
-def make_out_dir(out: Path, writes: tuple[str, ...] = ()) -> None:
-    """``--out`` as a folder, made if missing, where a file can be written, and where none of
-    ``writes`` (the names the command will write) is a folder: a clear error where it
-    cannot be, before the command's work rather than after it."""
-    import tempfile
-
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out: {out} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"--out: cannot make the folder {out}: {error.strerror}") from None
-    refuse_folders(out, writes)
-    try:
-        with tempfile.TemporaryFile(dir=out):
-            pass
-    except OSError as error:
-        raise UserError(f"--out: cannot write in {out}: {error.strerror}") from None
-
-
-def refuse_folders(out: Path, names: tuple[str, ...]) -> None:
-    """A clear error if any of ``names`` in ``out`` is a folder where a file is written."""
-    for name in names:
-        if (out / name).is_dir():
-            raise UserError(f"--out: {out / name} is a folder, where this command writes a file")
 
 
 def _refuse_to_replace(out: Path, *, force: bool) -> None:

@@ -7,9 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from app.commands import path_arg
-from app.commands.readings import add_reading_argument, reading_arg
-from app.commands.train import make_out_dir
+from app.commands.args import add_reading_argument, make_out_dir, path_arg, reading_arg
 from app.errors import UserError
 
 METHODS = {"vote": "Eq. (5)", "weighted": "Eq. (2)"}
@@ -74,7 +72,8 @@ def _refuse_to_replace(target: Path, source: Path, *, force: bool) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rlpr.transfer import policy_confidence, save_transferred, vote_transfer, weighted_transfer
+    from rlpr.policy import save_transferred
+    from rlpr.transfer import policy_confidence
 
     out: Path = args.out
     if out.exists() and not out.is_dir():
@@ -84,9 +83,7 @@ def run(args: argparse.Namespace) -> int:
                         "policy.npz would be replaced: transfer into another folder")
     _refuse_to_replace(out / "policy.npz", args.policy, force=args.force)
     source = _load_source(args.policy)
-    _, codes, _ = source.rows()
-    transfer = vote_transfer if args.method == "vote" else weighted_transfer
-    transferred = transfer(codes, source.effective_q(), source.table.coarse.shape[0])
+    transferred = source.transferred(args.method)
     conf = policy_confidence(transferred.q)
     meta = _meta(args, source, conf)
     make_out_dir(out)
@@ -99,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         "out": str(target), "source": str(args.policy), "method": args.method,
         "equation": METHODS[args.method], "conf": conf,
         "conf_has_data": policy_confidence(transferred.q, transferred.has_data),
-        "observations": int(codes.shape[0]), "codes": transferred.num_codes,
+        "observations": source.table.num_rows, "codes": transferred.num_codes,
         "codes_with_data": int(transferred.has_data.any(axis=1).sum()),
         "codes_complete": int(transferred.has_data.all(axis=1).sum()),
         "variant": source.variant, "num_actions": transferred.num_actions,

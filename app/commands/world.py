@@ -6,9 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.commands import folder_arg, path_arg
+from app.commands.args import add_data_dir_argument, load_named_world, path_arg, storage_for
 from app.errors import UserError
-from app.storage import Storage, default_data_dir
 from sim.loading import WorldError, load_world
 from sim.validate import reachability
 from sim.world import World
@@ -56,23 +55,6 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--out", required=True, type=path_arg, metavar="PNG", help="output picture (.png or .svg)"
     )
     render.set_defaults(run=run_render)
-
-
-def add_data_dir_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--data-dir", type=folder_arg, default=None, metavar="DIR",
-        help="data folder whose worlds/ holds the user worlds (default: the per-user data "
-        "folder, as for rlpr-lab serve)",
-    )
-
-
-def storage_for(data_dir: Path | None) -> Storage:
-    return Storage(data_dir if data_dir is not None else default_data_dir())
-
-
-def load_named_world(name: str, data_dir: Path | None) -> World:
-    """A shipped world, a user world of the data folder, or a world file, by ``name``."""
-    return load_world(storage_for(data_dir).world_source(name))
 
 
 def _usage(parser: argparse.ArgumentParser) -> int:

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.storage import AlreadyExists, BadName, NotFound, ReadOnly, Storage, check_name
+from app.storage import Storage
+from app.storage_rules import AlreadyExists, BadName, NotFound, ReadOnly, check_name
 from sim.loading import parse_world
 from tests.support.api import REPO, npz, policy_file, world_json
 
@@ -89,7 +90,7 @@ def _padded(policy: bytes, seed: int) -> bytes:
     return npz(**arrays, padding=padding)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=25)
 def test_a_writer_killed_mid_save_leaves_the_old_or_the_new_file(tmp_path: Path) -> None:
     """A subprocess saves two large policies in turn through Storage.save_policy; SIGKILL at
     random moments; the stored file must always be one of the two, whole. Kills that landed

@@ -17,6 +17,7 @@ CHURN_KEYS = {"churn_steady_max_gap_ms", "churn_leave_max_gap_ms", "churn_leave_
               "churn_join_max_gap_ms"}
 
 
+@pytest.mark.slow(seconds=45)
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
     # every entry but the web one, which drives a real browser (run it with --only web), and
     # the soak, a minute even when quick (tests/bench/test_soak.py runs it)

@@ -10,7 +10,7 @@ import pytest
 from bench.soak import measure_soak
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=75)
 def test_a_minute_of_tabs_joining_and_leaving_leaves_nothing_behind() -> None:
     figures = measure_soak(60.0, peak=20, workers=2)
     assert figures["log_errors"] == []

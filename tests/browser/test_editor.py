@@ -1,7 +1,7 @@
 """The world editor (app/web/editor/mode.py). In a real Chromium: build a small room by clicks on
 the scene and drags, watch the problems list empty, save it, find it in storage and
 GET /api/worlds, train on it; problems name their cause, a taken landmark id is refused.
-The handlers without a browser, on a real viser server: tests/app/web/test_editor.py.
+The handlers without a browser, on a real viser server: tests/app/web/editor/test_editor.py.
 
 Canvas clicks are aimed from two calibration clicks: the camera looks straight down with +y up,
 so ground points map to pixels by one scale and an offset, read off the rays the server got.
@@ -119,6 +119,7 @@ def field(viewer: FrameLocator, label: str) -> Any:
     return row.locator("input").last
 
 
+@pytest.mark.slow(seconds=17)
 @pytest.mark.browser
 def test_build_save_and_train_a_room(
     live_app: LiveApp, editors: tuple[EditorRegistry, list[str]], browser: BrowserContext,

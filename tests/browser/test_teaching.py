@@ -126,6 +126,7 @@ def lessons(module_live: LiveApp) -> list[tuple[str, str]]:
     return [(lesson["name"], lesson["label"]) for lesson in listed]
 
 
+@pytest.mark.slow(seconds=30)
 def test_every_step_of_every_lesson_shows_what_it_promises(
     module_live: LiveApp, module_tab: tuple[Page, FrameLocator, Session]
 ) -> None:

@@ -229,6 +229,7 @@ def test_training_in_the_background_draws_the_curve(
     screenshot(page, "curve")
 
 
+@pytest.mark.slow(seconds=20)
 def test_transfer_shows_conf_and_drives_in_the_target_world(
     live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
 ) -> None:

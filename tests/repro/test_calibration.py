@@ -108,7 +108,7 @@ def test_the_loss_is_the_sum_of_shortfalls() -> None:
     assert better < Claims((0.96, 0.96, 0.96), 0.0).rank_key("a")  # tie: higher mean success
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=35)
 def test_the_quick_study_runs_ranks_records_and_resumes(tmp_path: Path) -> None:
     with open_executor(2) as executor:
         study = run_study(tmp_path, executor, QUICK, progress=False)

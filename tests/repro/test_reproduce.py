@@ -101,7 +101,7 @@ def test_checkpoints_and_helpers() -> None:
     assert stat.pct() == "60.0% (50%-70%)" and Stat.of([]).pct() == "n/a"
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=110)
 def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The CI smoke test: every experiment at quick scale, one seed, one worker (about 30 s)."""
     out = tmp_path / "repro"

@@ -17,12 +17,12 @@ from repro.experiments.transfer_init import INITIALISED, SCRATCH, TRANSFER_SOURC
 from repro.jobs import initialise_from_run, train_job
 from repro.plans import Series, series_config, series_key
 from repro.sweep import job_dir, job_key
-from rlpr.policy import Policy, load_policy
+from rlpr.policy import Policy, load_policy, load_transferred
 from rlpr.qtable import find_or_insert
 from rlpr.readings import DEFAULT_READING
 from rlpr.runs import read_curves
 from rlpr.training import new_state
-from rlpr.transfer import load_transferred, vote_transfer
+from rlpr.transfer import vote_transfer
 from sim.loading import load_world
 
 TINY = replace(QUICK, name="tiny", episodes=300, checkpoints=3, conf_every=100,

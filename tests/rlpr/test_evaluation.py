@@ -29,13 +29,13 @@ from rlpr.evaluation import (
     load_any_policy_with_meta,
     new_record,
 )
-from rlpr.policy import save_policy
+from rlpr.policy import save_policy, save_transferred
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import new_table
 from rlpr.runs import policy_meta
 from rlpr.training import TrainConfig, new_state, repr_params, run_training
 from rlpr.trajectories import plot_trajectories, save_trajectories_json, trajectories_data
-from rlpr.transfer import save_transferred, vote_transfer
+from rlpr.transfer import vote_transfer
 from sim.arrays import world_arrays
 from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
 from sim.kernels.sensing import make_buffers

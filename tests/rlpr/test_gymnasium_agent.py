@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "gymnasium.md"
 STATED = 35  # "at least 35 of 100" in docs/gymnasium.md
@@ -26,6 +28,7 @@ def test_the_doc_states_what_this_test_checks() -> None:
     assert 35 <= len(code.strip().splitlines()) <= 60  # about forty lines of agent
 
 
+@pytest.mark.slow(seconds=25)
 def test_the_tabular_agent_reaches_the_stated_success() -> None:
     result = subprocess.run([sys.executable, "-c", agent_code()], cwd=ROOT, capture_output=True,
                             text=True, timeout=900, check=False)

@@ -16,7 +16,7 @@ import pytest
 from rlpr.episodes import greedy_episodes, learn_episodes, new_stats
 from rlpr.qlambda import LearnConfig, new_traces
 from rlpr.qtable import QTable, new_table
-from rlpr.reference_learner import (
+from rlpr.reference import (
     ReferenceTable,
     greedy_action,
     reference_greedy,

@@ -16,7 +16,7 @@ import pytest
 from rlpr import runs
 from rlpr.policy import load_policy, policy_bytes, save_policy
 from rlpr.qlambda import LearnConfig
-from rlpr.reference_learner import ReferenceTable, reference_greedy
+from rlpr.reference import ReferenceTable, reference_greedy
 from rlpr.training import TestBlock as Block
 from rlpr.training import (
     TrainConfig,

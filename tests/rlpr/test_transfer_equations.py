@@ -16,15 +16,13 @@ import numpy as np
 import pytest
 from numpy.typing import ArrayLike
 
+from rlpr.policy import POLICY_FORMAT, load_transferred, save_transferred
 from rlpr.transfer import (
-    POLICY_FORMAT,
     TransferredPolicy,
     effective_q,
-    initialise_from_transfer,
-    load_transferred,
+    initial_q_from_transfer,
     observation_confidence,
     policy_confidence,
-    save_transferred,
     vote_transfer,
     votes,
     weighted_transfer,
@@ -221,14 +219,14 @@ def test_effective_q_rejects_mismatched_actions() -> None:
         effective_q(np.zeros((2, 3)), [0, 1], np.zeros((4, 2)))
 
 
-def test_initialise_from_transfer() -> None:
+def test_initial_q_from_transfer() -> None:
     q_prime = np.array([[0.1, 0.2], [0.3, 0.4], [0.5, 0.6], [0.7, 0.8]])
-    initial = initialise_from_transfer(np.array([3, 0, 3], dtype=np.int32), q_prime)
+    initial = initial_q_from_transfer(np.array([3, 0, 3], dtype=np.int32), q_prime)
     np.testing.assert_array_equal(initial, [[0.7, 0.8], [0.1, 0.2], [0.7, 0.8]])
     initial[0, 0] = 99.0  # the learner owns the result; Q' must stay as it was
     assert q_prime[3, 0] == 0.7
     with pytest.raises(ValueError, match=r"obs_rlpr_new: expected codes in \[0, 4\)"):
-        initialise_from_transfer([4], q_prime)
+        initial_q_from_transfer([4], q_prime)
 
 
 # --- input checks -----------------------------------------------------------------------------

@@ -120,6 +120,7 @@ def check_world(arrays: WorldArrays, config: SimConfig, seed: int) -> None:
         check_observation(arrays, config, pose, rng, buf)
 
 
+@pytest.mark.slow(seconds=18)
 @property_settings(600)
 @given(arrays=segment_worlds(), config=configs, seed=st.integers(0, 2**32 - 1))
 def test_kernel_matches_reference_on_random_segment_worlds(

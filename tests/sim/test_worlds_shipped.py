@@ -10,8 +10,9 @@ import pytest
 import shapely
 
 from sim.arrays import world_arrays
+from sim.geometry_checks import wall_lines
 from sim.loading import WORLDS_DIR, list_worlds, load_world
-from sim.validate import reachability, validate_world, wall_lines
+from sim.validate import reachability, validate_world
 from sim.world import World
 from sim.worldgen import OFFICE_LIKE, START_INSET, TEST_START_CLEARANCE, generated_files
 

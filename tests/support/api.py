@@ -14,10 +14,10 @@ import numpy as np
 from fastapi.testclient import TestClient
 
 from app.web import WebSettings, create_app
-from rlpr.policy import policy_bytes
+from rlpr.policy import policy_bytes, save_transferred
 from rlpr.qtable import table_from_rows
 from rlpr.regions import num_bits
-from rlpr.transfer import TransferredPolicy, save_transferred
+from rlpr.transfer import TransferredPolicy
 
 REPO = Path(__file__).resolve().parents[2]
 NUM_RAYS = 7

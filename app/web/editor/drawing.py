@@ -18,8 +18,8 @@ from typing import Any, Protocol
 import numpy as np
 import viser
 
+from app.web.editor.draft import Draft, EditWall, End, Point, Polygon
 from app.web.editor.problems import Highlights
-from app.web.editor.state import Draft, EditWall, End, Point, Polygon
 from app.web.scene.world_scene import landmark_colour, polygon_mesh
 
 ROOT = "/editor"

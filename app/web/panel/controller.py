@@ -18,7 +18,8 @@ from typing import Literal
 
 import numpy as np
 
-from app.storage import Storage, StorageError, default_data_dir
+from app.storage import Storage, default_data_dir
+from app.storage_rules import StorageError
 from app.web.session.inbox import AdoptPolicy, Play, SetWorld
 from app.web.session.job_pool import Job, JobContext, JobPool
 from app.web.session.learner import Learner, LearnerSnapshot
@@ -26,14 +27,13 @@ from app.web.session.session import Session
 from app.web.session.session_reading import policy_reading
 from app.web.session.world_view import WorldView, all_world_names, load_world_view
 from rlpr.evaluation import LoadedPolicy, load_any_policy
-from rlpr.policy import Policy, policy_bytes
+from rlpr.policy import Policy, policy_bytes, save_transferred
 from rlpr.qtable import QTable, new_table
 from rlpr.regions import num_bits
 from rlpr.training import TestBlock, TrainConfig, new_state, run_training
 from rlpr.transfer import (
     TransferredPolicy,
     policy_confidence,
-    save_transferred,
     vote_transfer,
     weighted_transfer,
 )

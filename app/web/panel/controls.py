@@ -30,7 +30,7 @@ from app.web.session.inbox import (
     SetWorld,
     Step,
 )
-from app.web.session.session import SessionState
+from app.web.session.session_state import SessionState
 from app.web.session.world_view import WorldView, list_world_names, load_world_view
 from rlpr.readings import READINGS, Reading, get_reading
 from rlpr.regions import VARIANTS

@@ -2,8 +2,8 @@
 
 The scene part (world, robot, perception, RLPR regions, teaching views) and the read-only
 panel (status, psi, Q bars, learning numbers, legend, learning curve, transfer result) are
-updated together from a :class:`~app.web.session.session.Frame`, inside one ``atomic()`` batch. Only
-what changed is sent.
+updated together from a :class:`~app.web.session.session_state.Frame`, inside one ``atomic()``
+batch. Only what changed is sent.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from app.web.panel.html import bits_html, learning_html, legend_html, q_bars_htm
 from app.web.scene.framecost import FrameCosts
 from app.web.scene.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
 from app.web.scene.world_scene import RobotPose, WorldScene
-from app.web.session.session import Frame, SessionState
+from app.web.session.session_state import Frame, SessionState
 from app.web.session.world_view import WorldView
 from rlpr.readings import DEFAULT_READING, get_reading
 from sim.config import SimConfig

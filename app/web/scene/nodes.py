@@ -12,7 +12,7 @@ Both keep the handle's stored state (``handle._impl``) as viser's setters do, so
 property back, a client that connects later (the message buffer) and viser's own setters
 afterwards all see the same values. They use viser's private ``_impl`` and the scene API's
 ``_queue_scene_message`` (the path its setters take); the viser version is pinned, and
-``tests/app/web/test_nodes.py`` checks the two agree with the setters.
+``tests/app/web/scene/test_nodes.py`` checks the two agree with the setters.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from app.web.server.viewer import Upstream
 from app.web.server.viserguard import relay_key
 from app.web.session.inbox import Command
 from app.web.session.job_pool import JobInfo
-from app.web.session.session import SessionState
+from app.web.session.session_state import SessionState
 from app.web.session.world_view import WorldView
 
 

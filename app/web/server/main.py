@@ -26,7 +26,8 @@ from fastapi.staticfiles import StaticFiles
 from app.api import ApiState, BodyLimit, add_error_handlers, routers, sessions
 from app.api.deps import is_loopback
 from app.api.guard import HostGuard, served_hosts
-from app.storage import MAX_POLICY_UPLOAD, Storage, default_data_dir
+from app.storage import Storage, default_data_dir
+from app.storage_rules import MAX_POLICY_UPLOAD
 from app.web.editor.mode import attach_editor
 from app.web.scene.world_scene import configure_viewer
 from app.web.server import viserfix, viserguard

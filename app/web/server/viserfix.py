@@ -48,8 +48,8 @@ class LoopBoundEvent(asyncio.Event):
 
 def install() -> None:
     """Make every ``AsyncMessageBuffer`` created from now on use a :class:`LoopBoundEvent`
-    (idempotent; viser's version is pinned, and ``tests/app/web/test_viserfix.py`` checks that
-    its buffer still looks as this expects)."""
+    (idempotent; viser's version is pinned, and ``tests/app/web/server/test_viserfix.py`` checks
+    that its buffer still looks as this expects)."""
     cls: Any = _async_message_buffer.AsyncMessageBuffer
     if getattr(cls, _INSTALLED, False):
         return

@@ -47,7 +47,7 @@ from app.web.server.settings import WebSettings
 from app.web.server.viewer import Upstream
 from app.web.session.inbox import Command
 from app.web.session.job_pool import JobInfo
-from app.web.session.session import SessionState
+from app.web.session.session_state import SessionState
 
 log = logging.getLogger(__name__)
 START_TIMEOUT = 120.0

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import viser
 
-from app.web.session.session import Frame
+from app.web.session.session_state import Frame
 
 BLOCK = 100
 

@@ -21,8 +21,8 @@ import viser
 from app.web.scene.nodes import set_pose, set_props
 from app.web.scene.world_scene import line_colour, robot_wxyz, trail_segments
 from app.web.session.exploring_agent import ExploringAgent
-from app.web.session.session import Frame
 from app.web.session.session_reading import learn_under, sim_under
+from app.web.session.session_state import Frame
 from app.web.session.world_view import WorldView
 from rlpr.evaluation import LoadedPolicy
 from rlpr.qlambda import LearnConfig

@@ -29,7 +29,7 @@ from app.web.panel.view import SessionView
 from app.web.scene.explain import describe_bit, describe_region, pieces_setting_bit, region_at
 from app.web.scene.highlight import BitHighlight
 from app.web.session.inbox import Command, Drive, FreezeNoise, Pause, Place, Play, Turn
-from app.web.session.session import Frame, SessionState
+from app.web.session.session_state import Frame, SessionState
 from rlpr.regions import Variant, num_bits, regions
 from sim.config import FORWARD, TURN_LEFT, TURN_RIGHT
 from sim.placement import free_space, placeable

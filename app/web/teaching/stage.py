@@ -32,8 +32,8 @@ from app.web.session.inbox import (
     SetWorld,
 )
 from app.web.session.learner import copy_table
-from app.web.session.session import SessionState
 from app.web.session.session_reading import policy_reading
+from app.web.session.session_state import SessionState
 from app.web.session.setup import NEW_LEARNER, Setup, Views
 from repro.demo_policies import DEMOS_DIR, load_manifest
 from rlpr.evaluation import LoadedPolicy, load_any_policy_with_meta

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from app.storage import MAX_POLICY_UPLOAD
+from app.storage_rules import MAX_POLICY_UPLOAD
 from rlpr.policy import load_policy
 from tests.support.api import make_client, npz, policy_file, transferred_file
 

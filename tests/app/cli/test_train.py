@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.policy import load_policy
+from rlpr.policy import load_policy, save_transferred
 from rlpr.regions import num_bits
-from rlpr.transfer import save_transferred, vote_transfer
+from rlpr.transfer import vote_transfer
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:

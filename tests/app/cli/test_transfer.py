@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from rlpr.policy import load_policy, save_policy
+from rlpr.policy import load_policy, load_transferred, save_policy
 from rlpr.qlambda import LearnConfig
 from rlpr.runs import policy_meta
 from rlpr.training import TrainConfig, new_state, run_training
-from rlpr.transfer import load_transferred, policy_confidence, vote_transfer, weighted_transfer
+from rlpr.transfer import policy_confidence, vote_transfer, weighted_transfer
 from sim.loading import load_world
 
 

@@ -9,17 +9,9 @@ import json
 import numpy as np
 import pytest
 
+from app.web.editor.draft import DEFAULT_CANVAS, Draft, EditWall, draft_of_world, fitted_bounds
 from app.web.editor.problems import Cause, cause_of, highlights
-from app.web.editor.state import (
-    DEFAULT_CANVAS,
-    JOIN_RADIUS,
-    Draft,
-    EditError,
-    EditorState,
-    EditWall,
-    draft_of_world,
-    fitted_bounds,
-)
+from app.web.editor.state import JOIN_RADIUS, EditError, EditorState
 from rlpr.training import TrainConfig, new_state, run_training
 from sim.loading import WorldError, load_world, parse_world
 from sim.validate import reachability

@@ -363,13 +363,13 @@ def test_the_policy_listing_loads_a_file_once_per_version(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     loads: list[str] = []
-    real = storage_module._load_policy_file
+    real = storage_module.load_policy_file
 
     def counting(path: Path) -> Any:
         loads.append(path.name)
         return real(path)
 
-    monkeypatch.setattr(storage_module, "_load_policy_file", counting)
+    monkeypatch.setattr(storage_module, "load_policy_file", counting)
     storage = Storage(tmp_path)
     storage.save_policy("a", policy_file(rows=2), create=True)
     storage.save_policy("b", policy_file(rows=3), create=True)

@@ -16,7 +16,8 @@ import httpx
 import pytest
 
 from app.cli import main
-from app.storage import AlreadyExists, Storage
+from app.storage import Storage
+from app.storage_rules import AlreadyExists
 from app.web import WebSettings
 from app.web.server.hub import SessionHub
 from app.web.server.in_thread import LiveApp, serve_in_thread

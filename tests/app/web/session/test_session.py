@@ -19,7 +19,6 @@ from app.web.session.learner import Learner
 from app.web.session.qmap import compute_q_map
 from app.web.session.session import (
     AdoptPolicy,
-    Frame,
     Pause,
     Play,
     Reset,
@@ -33,6 +32,7 @@ from app.web.session.session import (
     SetWorld,
     Step,
 )
+from app.web.session.session_state import Frame
 from app.web.session.world_view import WorldView, load_world_view
 from rlpr.observation import describe_bits
 from rlpr.qlambda import LearnConfig

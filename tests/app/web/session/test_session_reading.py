@@ -334,7 +334,7 @@ def test_the_companion_drives_under_its_policys_reading(own_reading: bool, other
     import numpy as np
     import viser
 
-    from app.web.session.session import Frame
+    from app.web.session.session_state import Frame
     from app.web.teaching.companion import Companion
     from app.web.teaching.stage import demo_policy
 
