@@ -14,16 +14,8 @@ from app.api.deps import WriteAccess, same_token
 from app.api.errors import ErrorBody
 from app.api.guard import media_type
 from app.web.server.context import Context, SessionLike
+from app.web.session.inbox import Command, Pause, Play, Reset, SetReading, SetSpeed, Step
 from app.web.session.job_pool import JobInfo
-from app.web.session.session import (
-    Command,
-    Pause,
-    Play,
-    Reset,
-    SetReading,
-    SetSpeed,
-    Step,
-)
 from app.web.session.session_reading import check_reading
 from app.web.session.session_state import SessionState
 from app.web.session.world_view import all_world_names

@@ -23,23 +23,7 @@ from concurrent.futures import Future
 from typing import Any, TypeVar
 
 from app.web.session.frameclock import FrameClock
-from app.web.session.inbox import (
-    AdoptPolicy,
-    Call,
-    Command,
-    Pause,
-    Play,
-    Reset,
-    SetConfig,
-    SetLearnConfig,
-    SetLearning,
-    SetReading,
-    SetSpeed,
-    SetVariant,
-    SetView,
-    SetWorld,
-    Step,
-)
+from app.web.session.inbox import Call, Command, SetView
 from app.web.session.learner import Learner
 from app.web.session.qmap import QMap
 from app.web.session.session_commands import SessionCommands
@@ -51,11 +35,7 @@ from rlpr.readings import DEFAULT_READING, get_reading
 from rlpr.regions import Variant
 from sim.config import SimConfig
 
-__all__ = [
-    "AdoptPolicy", "Command", "Pause", "Play", "Reset", "Session", "SetConfig",
-    "SetLearnConfig", "SetLearning", "SetReading", "SetSpeed", "SetVariant", "SetView",
-    "SetWorld", "Step",
-]
+__all__ = ["Session"]
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")

@@ -25,8 +25,9 @@ from app.cli import main
 from app.storage import Storage
 from app.web import WebSettings, create_app
 from app.web.panel.controller import SessionController, TrainingListener
+from app.web.session.inbox import Step
 from app.web.session.job_pool import JobPool
-from app.web.session.session import Session, Step
+from app.web.session.session import Session
 from app.web.session.world_view import load_world_view
 from rlpr.policy import policy_bytes
 from rlpr.qtable import table_from_rows

@@ -14,15 +14,11 @@ import pytest
 
 from app.web.panel.controller import CurvePoint, SessionController, TrainingListener
 from app.web.panel.view import status_html
-from app.web.session.job_pool import JobPool
-from app.web.session.learner import Learner
-from app.web.session.qmap import compute_q_map
-from app.web.session.session import (
+from app.web.session.inbox import (
     AdoptPolicy,
     Pause,
     Play,
     Reset,
-    Session,
     SetConfig,
     SetLearnConfig,
     SetLearning,
@@ -32,6 +28,10 @@ from app.web.session.session import (
     SetWorld,
     Step,
 )
+from app.web.session.job_pool import JobPool
+from app.web.session.learner import Learner
+from app.web.session.qmap import compute_q_map
+from app.web.session.session import Session
 from app.web.session.session_state import Frame
 from app.web.session.world_view import WorldView, load_world_view
 from rlpr.observation import describe_bits
