@@ -133,20 +133,31 @@ def _depth(value: object) -> bool:
             and math.isfinite(value) and 0 < value <= 5)
 
 
+COMPRESS_LEVEL = 1
+"""zlib level of a learned policy's archive. numpy's ``savez_compressed`` uses 6; level 1
+writes the tables of a sweep's checkpoints 3.2x faster for 13 % more bytes (108 policies of
+``reproduce all --quick``: 2.5 s and 94 MB against 8.1 s and 83 MB). Any level reads the same."""
+
+
 def policy_bytes(table: QTable, meta: dict[str, Any]) -> bytes:
+    """The policy file of ``table`` (docs/architecture.md): an ``.npz`` as ``np.load`` reads it."""
     import io
 
     n = table.num_rows
+    arrays = {
+        "format": np.array(POLICY_FORMAT),
+        "meta": np.array(json.dumps(meta, sort_keys=True)),
+        "obs_landmarks": table.keys[:n, :-1].astype(np.int32),
+        "obs_rlpr": table.keys[:n, -1].astype(np.int32),
+        "q": table.values[:n],
+        "coarse": table.coarse,
+    }
     buffer = io.BytesIO()
-    np.savez_compressed(
-        buffer,
-        format=np.array(POLICY_FORMAT),
-        meta=np.array(json.dumps(meta, sort_keys=True)),
-        obs_landmarks=table.keys[:n, :-1].astype(np.int32),
-        obs_rlpr=table.keys[:n, -1].astype(np.int32),
-        q=table.values[:n],
-        coarse=table.coarse,
-    )
+    deflated = zipfile.ZIP_DEFLATED
+    with zipfile.ZipFile(buffer, "w", deflated, compresslevel=COMPRESS_LEVEL) as archive:
+        for name, array in arrays.items():  # what savez_compressed writes, at our level
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(array), allow_pickle=False)
     return buffer.getvalue()
 
 

@@ -21,6 +21,26 @@ def _private_user_data(tmp_path_factory: pytest.TempPathFactory,
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path_factory.mktemp("xdg-data")))
 
 
+@pytest.fixture(scope="session")
+def office_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """policy.npz of 4000 GRLPR episodes in office (seed 0, a few seconds), trained once for
+    the whole run and shared by its workers (tests/support/once.py). Read it; do not change it."""
+    from tests.support.once import made_once
+
+    def train(path: Path) -> None:
+        from rlpr.policy import save_policy
+        from rlpr.qlambda import LearnConfig
+        from rlpr.runs import policy_meta
+        from rlpr.training import TrainConfig, new_state, run_training
+        from sim.loading import load_world
+
+        config = TrainConfig(episodes=4000, seed=0, learn=LearnConfig(grlpr=True))
+        state = run_training(new_state(config, load_world("office")))
+        save_policy(path, state.table, policy_meta(state))
+
+    return made_once(tmp_path_factory, "office-grlpr-4000.npz", train)
+
+
 @pytest.fixture
 def web_settings(tmp_path: Path) -> WebSettings:
     """Override in a test module (or parametrize) for other modes, e.g. ``shared=True``.

@@ -29,11 +29,9 @@ from rlpr.evaluation import (
     load_any_policy_with_meta,
     new_record,
 )
-from rlpr.policy import save_policy, save_transferred
-from rlpr.qlambda import LearnConfig
+from rlpr.policy import save_transferred
 from rlpr.qtable import new_table
-from rlpr.runs import policy_meta
-from rlpr.training import TrainConfig, new_state, repr_params, run_training
+from rlpr.training import TrainConfig, repr_params
 from rlpr.trajectories import plot_trajectories, save_trajectories_json, trajectories_data
 from rlpr.transfer import vote_transfer
 from sim.arrays import world_arrays
@@ -46,23 +44,19 @@ RADIUS = SIM.robot_radius
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """policy.npz of 4000 GRLPR episodes in office (seed 0)."""
-    config = TrainConfig(episodes=4000, seed=0, learn=LearnConfig(grlpr=True))
-    state = run_training(new_state(config, load_world("office")))
-    path = tmp_path_factory.mktemp("trained") / "policy.npz"
-    save_policy(path, state.table, policy_meta(state))
-    return path
+def trained(office_policy: Path) -> Path:
+    """policy.npz of 4000 GRLPR episodes in office (seed 0; tests/conftest.py)."""
+    return office_policy
 
 
 @pytest.fixture(scope="module")
-def transferred(trained: Path) -> Path:
+def transferred(trained: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The Eq. (5) transfer of ``trained`` as an rlpr-only file."""
     policy = load_any_policy(trained)
     n = policy.table.num_rows
     codes = policy.table.keys[:n, -1].astype(np.int64)
     q = policy.table.values[:n] + policy.table.coarse[codes]
-    path = trained.parent / "transferred.npz"
+    path = tmp_path_factory.mktemp("transferred") / "transferred.npz"
     save_transferred(path, vote_transfer(codes, q, 2048), {"variant": "eq1", "num_actions": 3})
     return path
 

@@ -158,6 +158,26 @@ def test_utf8_bom_is_accepted() -> None:
     assert parse_world(b"\xef\xbb\xbf" + OFFICE_TEXT, "bom.json").name == "office"
 
 
+def test_a_file_checked_before_is_parsed_again_and_a_changed_one_checked_again(
+        tmp_path: Path) -> None:
+    # a valid file's bytes are remembered once checked: loading them again gives an equal,
+    # separate world (no list shared with another caller) without checking the geometry again
+    first, second = parse_world(OFFICE_TEXT, "a.json"), parse_world(OFFICE_TEXT, "b.json")
+    assert first == second and first is not second
+    second.start_regions[0].append((0.0, 0.0))
+    assert parse_world(OFFICE_TEXT, "c.json") == first
+    # one wall moved onto another: the new bytes are checked, and refused, every time
+    broken = office()
+    broken["walls"][1] = copy.deepcopy(broken["walls"][0])
+    path = tmp_path / "office.json"
+    path.write_bytes(dumped(broken))
+    for _ in range(2):
+        with pytest.raises(WorldError, match="walls"):
+            load_world(path)
+    path.write_bytes(OFFICE_TEXT)
+    assert load_world(path) == first
+
+
 def test_huge_data_is_refused_before_parsing() -> None:
     lines = problems_of(b" " * (MAX_FILE_BYTES + 1))
     assert lines == [

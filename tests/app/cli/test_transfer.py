@@ -14,20 +14,13 @@ import pytest
 
 from app.cli import main
 from rlpr.policy import load_policy, load_transferred, save_policy
-from rlpr.qlambda import LearnConfig
-from rlpr.runs import policy_meta
-from rlpr.training import TrainConfig, new_state, run_training
 from rlpr.transfer import policy_confidence, vote_transfer, weighted_transfer
-from sim.loading import load_world
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    config = TrainConfig(episodes=4000, seed=0, learn=LearnConfig(grlpr=True))
-    state = run_training(new_state(config, load_world("office")))
-    path = tmp_path_factory.mktemp("trained") / "policy.npz"
-    save_policy(path, state.table, policy_meta(state))
-    return path
+def trained(office_policy: Path) -> Path:
+    """policy.npz of 4000 GRLPR episodes in office (seed 0; tests/conftest.py)."""
+    return office_policy
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
