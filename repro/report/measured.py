@@ -15,17 +15,15 @@ import numpy as np
 
 from repro.claims import by_checkpoint, in_worlds
 from repro.data import Stat, eval_results, final, is_complete, series_runs
-from repro.diagnostics import Reliability, psi_r_reliability
+from repro.diagnostics import Reliability, psi_r_reliability, random_codes
 from repro.experiment_worlds import OFFICE_LIKE, SOURCE_WORLD, TARGETS
 from repro.plans import Plan, Scale, series_key
 from repro.registry import plans
 from repro.sweep import job_dir
-from rlpr.kernels import rlpr_code
 from rlpr.readings import Reading, get_reading
 from rlpr.regions import Variant, num_bits
 from sim.config import SimConfig
 from sim.loading import load_world
-from sim.simulator import Simulator
 
 SAMPLES = 2000  # random poses per diagnostic
 NOISE = {"perfect lines": None, "rho = 1": 1, "rho = 10": 10, "rho = 20": 20}
@@ -60,14 +58,9 @@ def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: 
                   near_depth: float, samples: int = SAMPLES, seed: int = 0) -> float:
     """Share of random observations in ``world`` whose psi_r lacks data for some action."""
     complete: Any = np.asarray(q_has_data).all(axis=1)  # (num_codes,) bool
-    simulator = Simulator(load_world(world), sim, seed)
-    missing = 0
-    for _ in range(samples):
-        simulator.reset()
-        code = rlpr_code(simulator.buffers.lines, simulator.num_lines, split,
-                         sim.robot_radius, near_depth)
-        missing += not complete[code]
-    return missing / samples
+    _, codes, _ = random_codes(load_world(world), sim, seed, samples, split=split,
+                               near_depth=near_depth)
+    return float((~complete[codes]).sum()) / samples
 
 
 def measure(out: Path, scale: Scale, seeds: list[int], reading: str) -> Diagnostics:
