@@ -118,6 +118,8 @@ def run(args: argparse.Namespace) -> int:
         args.workers = auto_workers(args.shared)
     if not 1 <= args.workers <= 64:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
+    if not 0 <= args.port <= 65535:
+        raise UserError(f"--port: expected 0 to 65535 (0 = any free port), got {args.port}")
     from app.warmup import compile_kernels
     from rlpr.readings import DEFAULT_READING
 

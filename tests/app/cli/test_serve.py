@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 
 from app.commands.serve import auto_workers
 from bench.clients import process_tree
@@ -65,3 +66,14 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
     while any(Path(f"/proc/{pid}").exists() for pid in workers):
         assert time.monotonic() < deadline, "a worker outlived the server"
         time.sleep(0.1)
+
+
+@pytest.mark.parametrize("port", ["-1", "65536", "99999"])
+def test_a_port_out_of_range_is_one_line_and_exit_2(
+        port: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import main
+
+    assert main(["serve", "--no-browser", "--port", port]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"rlpr-lab: error: --port: expected 0 to 65535 (0 = any free port), "
+                   f"got {port}\n")
