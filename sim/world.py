@@ -4,7 +4,7 @@ Units are metres and radians throughout. A :class:`World` checked here is well-f
 limits, landmark ids); :mod:`sim.validate` adds the geometric checks (inside the bounds, goal
 reachable, ...), and :func:`sim.loading.load_world` runs both.
 
-``python -m sim.world`` rewrites ``worlds/world.schema.json`` from this model.
+``python -m sim.world`` rewrites ``sim/world.schema.json`` from this model.
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ MAX_START_REGIONS = 100
 MAX_TEST_STARTS = 1000
 NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
 
-SCHEMA_PATH = Path(__file__).resolve().parent.parent / "worlds" / "world.schema.json"
+SCHEMA_PATH = Path(__file__).resolve().parent / "world.schema.json"
+"""The schema file, beside the model it is made from (not among the worlds: ``rlpr-lab world
+validate worlds/*.json`` checks world files only)."""
 
 Coordinate = Annotated[
     float,
@@ -218,10 +220,10 @@ def landmark_problems(world: World, limit: int = 20) -> list[Problem]:
 
 
 def world_schema_text() -> str:
-    """The JSON schema of :class:`World`, as written to ``worlds/world.schema.json``."""
+    """The JSON schema of :class:`World`, as written to ``sim/world.schema.json``."""
     schema = World.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://rlpr-lab.invalid/worlds/world.schema.json"
+    schema["$id"] = "https://rlpr-lab.invalid/sim/world.schema.json"
     return json.dumps(schema, indent=2, sort_keys=True) + "\n"
 
 

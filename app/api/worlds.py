@@ -68,7 +68,7 @@ def list_worlds(storage: StorageDep) -> list[WorldSummary]:
 
 @router.get("/schema")
 def world_schema() -> dict[str, Any]:
-    """The JSON schema of a world file (as in worlds/world.schema.json)."""
+    """The JSON schema of a world file (as in sim/world.schema.json)."""
     schema: dict[str, Any] = json.loads(world_schema_text())
     return schema
 

@@ -201,6 +201,12 @@ def test_missing_file_and_directory(tmp_path: Path) -> None:
         load_world(tmp_path)
     with pytest.raises(WorldError, match="shipped world"):
         load_world("no-such-world")
+    with pytest.raises(WorldError) as caught:
+        load_world("ofice")  # a typo of a shipped world's name
+    assert str(caught.value).endswith("found no such file (did you mean 'office'?)")
+    with pytest.raises(WorldError) as caught:
+        load_world("qqqq")
+    assert str(caught.value).endswith("found no such file")
 
 
 def test_error_message_is_one_line_naming_the_file() -> None:
@@ -220,7 +226,7 @@ def test_error_message_is_one_line_naming_the_file() -> None:
 
 def test_schema_file_is_current() -> None:
     assert SCHEMA_PATH.read_text(encoding="utf-8") == world_schema_text(), (
-        "worlds/world.schema.json is stale: run python -m sim.world"
+        "sim/world.schema.json is stale: run python -m sim.world"
     )
 
 

@@ -121,7 +121,7 @@ def test_names_taken_or_reserved(client: TestClient) -> None:
 
 def test_schema_is_the_committed_one(client: TestClient) -> None:
     schema = client.get("/api/worlds/schema").json()
-    assert schema == json.loads((Path(__file__).resolve().parents[3] / "worlds" /
+    assert schema == json.loads((Path(__file__).resolve().parents[3] / "sim" /
                                  "world.schema.json").read_text())
 
 

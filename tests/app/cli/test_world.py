@@ -29,6 +29,16 @@ def test_validate_shipped_worlds(capsys: pytest.CaptureFixture[str]) -> None:
     assert err == ""
 
 
+def test_every_file_of_the_worlds_folder_is_a_valid_world(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # `rlpr-lab world validate worlds/*.json`, as a shell expands it: nothing but worlds there
+    files = sorted(str(path) for path in OFFICE.parent.glob("*.json"))
+    assert len(files) == len(list_worlds()) >= 8
+    code, out, err = run(capsys, "world", "validate", *files)
+    assert code == 0, err
+    assert len(out.splitlines()) == len(files) and err == ""
+
+
 @pytest.mark.parametrize(
     ("content", "expected"),
     [
