@@ -7,6 +7,7 @@ a gigabyte), the only exception that leaves here for bad input is :class:`WorldE
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
 import math
@@ -85,8 +86,11 @@ def _read_capped(path: Path, source: str) -> bytes:
 
     try:
         if not path.exists():
-            shipped = ", ".join(list_worlds())
-            raise fail(f"an existing world file or a shipped world ({shipped})", "no such file")
+            shipped = list_worlds()
+            close = difflib.get_close_matches(path.stem, shipped, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise fail(f"an existing world file or a shipped world ({', '.join(shipped)})",
+                       f"no such file{hint}")
         if path.is_dir():
             raise fail("a world file", "a directory")
         size = path.stat().st_size
