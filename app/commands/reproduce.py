@@ -46,7 +46,7 @@ def register(subparsers: Any) -> None:
                    f"and the causes; one of {', '.join(reading_names())}; default "
                    f"{DEFAULT_READING})")
     p.add_argument("--quick", action="store_true",
-                   help="smoke scale: 2,000 episodes per run (transfer-init: 600 in floor), "
+                   help="smoke scale: 2,000 episodes per run (transfer-init: 600 in loop), "
                    "short evaluations (same code)")
     p.add_argument("--workers", type=int, metavar="K",
                    help="local worker processes (default: all cores)")

@@ -174,6 +174,16 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(err.splitlines()) == 1
 
 
+def test_the_help_says_what_quick_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    from repro.experiments.transfer_init import TARGET_WORLD
+
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert (f"smoke scale: {QUICK.episodes:,} episodes per run (transfer-init: "
+            f"{QUICK.transfer_episodes} in {TARGET_WORLD})") in text
+
+
 def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
