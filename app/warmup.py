@@ -17,7 +17,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from typing import Literal
+from typing import Any, Literal
 
 Part = Literal["live", "training", "evaluation"]
 
@@ -28,8 +28,11 @@ training alone, 32-35 s for two parts, the second in a second process)."""
 
 
 def warm_live() -> None:
-    """The kernels of a session stepping live: tabular and GRLPR, both RLPR variants."""
+    """The kernels of a session stepping live: tabular and GRLPR, both RLPR variants; the
+    robot placed by hand with its noise frozen (a lesson's step); a policy file read."""
+    from app.web.session.exploring_agent import ExploringAgent
     from app.web.session.live_agent import LiveAgent
+    from rlpr.policy import load_policy, policy_bytes
     from rlpr.qlambda import LearnConfig
     from sim.config import SimConfig
     from sim.loading import load_world
@@ -40,6 +43,23 @@ def warm_live() -> None:
                           variant="split" if grlpr else "eq1")
         agent.run(50)
         agent.step()
+    explorer = ExploringAgent(world, SimConfig(rho=5.0), LearnConfig())
+    explorer.run(1)
+    explorer.freeze_noise(True)
+    explorer.place((3.0, 5.0, 0.0))
+    _read_policy_back(agent.table, load_policy, policy_bytes)
+
+
+def _read_policy_back(table: Any, load_policy: Any, policy_bytes: Any) -> None:
+    """Write ``table`` as a policy file and read it back (rebuilding a table's index)."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "policy.npz"
+        path.write_bytes(policy_bytes(table, {"world": "office", "variant": "split",
+                                              "grlpr": True, "num_actions": 3}))
+        load_policy(path)
 
 
 def warm_training() -> None:
