@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from app.commands.args import add_data_dir_argument, path_arg
+from app.commands.args import add_data_dir_argument, add_reading_argument, path_arg
 
 
 def register(subparsers: Any) -> None:
@@ -20,10 +20,15 @@ def register(subparsers: Any) -> None:
     check = commands.add_parser(
         "check", help="check lesson files",
         description="Check each FILE: TOML, every field, the worlds and demo policies it "
-        "names. One summary line per good file; one line per problem of a bad one (file, "
-        "field, what was expected, what was found). Exit 0 when all are good, else 2.")
+        "names, every pose (in its world, clear of the walls), and what every step promises "
+        "on screen (expect), computed with the simulator at the step's scene. One summary "
+        "line per good file; every problem of a bad one, one line each (file, field, what "
+        "was expected, what was found). Exit 0 when all are good, else 2.")
     check.add_argument("files", nargs="+", type=path_arg, metavar="FILE", help="a lesson file")
     add_data_dir_argument(check)
+    add_reading_argument(check, "the reading a tab learns under when the check computes psi_r "
+                         "(default: the default reading; a demo policy's own where a step "
+                         "adopts one)")
     check.set_defaults(run=run_check)
 
     listing = commands.add_parser("list", help="the lessons the visualiser offers")
@@ -46,59 +51,34 @@ def _names(args: argparse.Namespace) -> tuple[list[str], list[str], Path]:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from app.web.teaching.lessons import LessonError, load_lesson
+    from app.commands.args import load_named_world
+    from app.web.teaching.lesson_check import lesson_problems
+    from app.web.teaching.lessons import LessonError, check_references, read_lesson
+    from app.web.teaching.stage import demo_policy, demo_policy_reading
+    from rlpr.readings import DEFAULT_READING
 
+    reading = args.reading or DEFAULT_READING
     worlds, policies, _ = _names(args)
     bad = False
     for path in args.files:
         try:
-            lesson = load_lesson(path, worlds, policies)
-        except LessonError as error:
+            lesson, source = read_lesson(path)
+        except LessonError as error:  # not TOML, or fields wrong: nothing more to check
             bad = True
             for line in error.problems:
                 print(line)
             continue
-        problems = _scene_problems(lesson, str(path), args.data_dir)
+        problems = check_references(lesson, source, worlds, policies)
+        problems += lesson_problems(lesson, source, reading, args.data_dir, load_named_world,
+                                    demo_policy, demo_policy_reading)
         for line in problems:
             print(line)
         bad = bad or bool(problems)
         if not problems:
-            print(f"{path}: ok, '{lesson.title}', {len(lesson.steps)} steps")
+            promised = sum(not step.expect.empty for step in lesson.steps)
+            print(f"{path}: ok, '{lesson.title}', {len(lesson.steps)} steps, "
+                  f"{promised} of them promising what is on screen, each computed")
     return 2 if bad else 0
-
-
-def _scene_problems(lesson: Any, source: str, data_dir: Path | None) -> list[str]:
-    """What the names alone do not show: a named world that does not load, and a pose off
-    the world or on a wall (the step's world, or the last one an earlier step named; a step
-    before any world is named runs in whatever world the tab has, and is not checked)."""
-    from app.commands.args import load_named_world
-    from sim.arrays import world_arrays
-    from sim.config import SimConfig
-    from sim.loading import WorldError
-    from sim.placement import placeable
-
-    radius = SimConfig().robot_radius
-    problems: list[str] = []
-    loaded: dict[str, Any] = {}
-    world = None
-    for k, step in enumerate(lesson.steps):
-        scene, where = step.scene, f"{source}: steps[{k}].scene"
-        if scene.world is not None:
-            if scene.world not in loaded:
-                try:
-                    loaded[scene.world] = load_named_world(scene.world, data_dir)
-                except WorldError as error:
-                    loaded[scene.world] = None
-                    problems.append(f"{where}.world: {scene.world!r} does not load: "
-                                    f"{str(error).splitlines()[0]}")
-            world = loaded[scene.world]
-        if scene.pose is not None and world is not None:
-            x, y, _ = scene.pose
-            if not placeable(world_arrays(world), radius, x, y):
-                problems.append(f"{where}.pose: expected a place in {world.name!r} where the "
-                                f"robot ({radius:g} m) fits, inside its bounds and clear of "
-                                f"its walls, found ({x:g}, {y:g})")
-    return problems
 
 
 def run_list(args: argparse.Namespace) -> int:

@@ -152,14 +152,20 @@ def check_references(lesson: Lesson, source: str, worlds: Iterable[str],
     return problems
 
 
-def load_lesson(path: Path, worlds: Iterable[str], policies: Iterable[str]) -> Lesson:
+def read_lesson(path: Path) -> tuple[Lesson, str]:
+    """The lesson of a file and the name messages give it; :class:`LessonError` with every
+    problem of its TOML and fields otherwise."""
     source = path.name if path.parent == LESSONS_DIR else str(path)
     try:
         with path.open("rb") as stream:  # at most one byte past the limit: /dev/zero ends
             data = stream.read(MAX_LESSON_BYTES + 1)
     except OSError as error:
         raise LessonError([f"{source}: cannot read it ({error.strerror})"]) from None
-    lesson = parse_lesson(data, source)
+    return parse_lesson(data, source), source
+
+
+def load_lesson(path: Path, worlds: Iterable[str], policies: Iterable[str]) -> Lesson:
+    lesson, source = read_lesson(path)
     problems = check_references(lesson, source, worlds, policies)
     if problems:
         raise LessonError(problems)

@@ -161,7 +161,8 @@ def test_lesson_check_names_each_problem(tmp_path: Path,
     assert main(["lesson", "check", str(LESSONS_DIR / "1-regions.toml"), str(bad),
                  "--data-dir", str(tmp_path)]) == 2
     out = capsys.readouterr().out.splitlines()
-    assert out[0].endswith("1-regions.toml: ok, 'Regions and the bits of psi_r', 5 steps")
+    assert out[0].endswith("1-regions.toml: ok, 'Regions and the bits of psi_r', 5 steps, 5 "
+                           "of them promising what is on screen, each computed")
     assert out[1:] == [f"{bad}: steps[0].scene.pose[2]: Field required"]
 
 
@@ -191,6 +192,79 @@ def test_lesson_check_loads_the_worlds_and_places_the_poses(
     for line, name, k in zip(out[1:], ("far", "on-wall", "later"), (0, 0, 1), strict=True):
         assert line.startswith(f"{files[name]}: steps[{k}].scene.pose: expected a place in "
                                "'office' where the robot (0.25 m) fits"), line
+
+
+_PROMISING = """title = "x"
+summary = "y"
+[[steps]]
+title = "a"
+paper = "Eq. 1"
+text = "t"
+ask = "q"
+[steps.scene]
+world = "office"
+noise = {}
+policy = "new"
+variant = "eq1"
+pose = [3.0, 5.0, 0.0]
+explain_bit = 1
+[steps.expect]
+%s
+"""
+
+
+def test_lesson_check_computes_what_a_step_promises(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """It said 'ok' to a step whose expect is false for its pose: the page then showed
+    something else than the text promised. lessons/1-regions.toml's first step, in the
+    middle of the corridor heading east: R1, R2, R3, R5, R6, R7 lit, bits 0, 1, 4, 5."""
+    from app.cli import main
+
+    files = {name: tmp_path / f"{name}.toml" for name in ("true", "false", "noisy", "moved")}
+    files["true"].write_text(_PROMISING % 'lit = ["R2", "R6"]\ndark = ["R4", "R9"]\n'
+                             'bits_on = [0, 1]\nbits_off = [2, 6]\noutlined = ["R3", "R2"]')
+    files["false"].write_text(_PROMISING % 'lit = ["R4"]\ndark = ["R2"]\nbits_on = [6]\n'
+                              'bits_off = [1]\noutlined = ["R9"]')
+    files["noisy"].write_text((_PROMISING % "bits_on = [1]").replace("noise = {}",
+                                                                     "noise = { rho = 10 }"))
+    files["moved"].write_text((_PROMISING % "bits_on = [1]").replace(
+        "[steps.expect]", "play = true\n[[steps]]\ntitle = 'b'\npaper = 'p'\ntext = 't'\n"
+        "ask = 'q'\n[steps.expect]"))
+    assert main(["lesson", "check", str(files["true"]), "--data-dir", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.endswith("1 of them promising what is on screen, each "
+                                            "computed\n")
+    assert main(["lesson", "check", *map(str, list(files.values())[1:]), "--data-dir",
+                 str(tmp_path)]) == 2
+    out = capsys.readouterr().out.splitlines()
+    at = ("at (3, 5, 0 deg) psi_r has bits [0, 1, 4, 5], lights "
+          "['R1', 'R2', 'R3', 'R5', 'R6', 'R7']")
+    where = f"{files['false']}: steps[0].expect"
+    assert out[:5] == [  # every problem of the file at once
+        f"{where}.lit: ['R4'] do not hold: {at}",
+        f"{where}.dark: ['R2'] do not hold: {at}",
+        f"{where}.bits_on: [6] do not hold: {at}",
+        f"{where}.bits_off: [1] do not hold: {at}",
+        f"{where}.outlined: ['R9'] are not outlined: 'Explain bit' shows bit 1, which "
+        "outlines ['R3', 'R2']"]
+    assert out[5].startswith(f"{files['noisy']}: steps[0].expect: promised under line noise "
+                             "rho = 10")
+    assert out[6].startswith(f"{files['moved']}: steps[1].expect: cannot be checked: the pose "
+                             "here is whatever the tab had")
+    assert len(out) == 7
+
+
+def test_lesson_check_reports_names_and_poses_together(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from app.cli import main
+
+    path = tmp_path / "two.toml"
+    path.write_text((_PROMISING % "bits_on = [1]").replace('policy = "new"',
+                                                           'policy = "no-such-policy"')
+                    .replace("pose = [3.0, 5.0, 0.0]", "pose = [500.0, 5.0, 0.0]"))
+    assert main(["lesson", "check", str(path), "--data-dir", str(tmp_path)]) == 2
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith(f"{path}: steps[0].scene.policy: expected 'new' or a demo policy")
+    assert out[1].startswith(f"{path}: steps[0].scene.pose: expected a place in 'office'")
 
 
 def test_lesson_list_shows_the_panel_s_lessons(tmp_path: Path,
