@@ -184,9 +184,29 @@ def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobC
 # --- jobs and their cost -----------------------------------------------------------------------
 
 
-def train_cost(run: RunConfig) -> float:
-    """Expected core-seconds of a training run (measured on the 2-core machine under
-    first-guess, see docs/reproduce.md)."""
+MEASURED_TRAIN_FACTOR = {"calibrated": 2.93, "first-guess": 1.90}
+"""What the committed reproduction's training took over what :func:`train_episodes_cost`, a
+model fitted on first-guess runs of an earlier simulator, gives for it, per reading:
+``reproduce all --seeds 5`` measured 9,671 core-seconds (calibrated) and 6,407 (first-guess)
+for its 90 runs each (``docs/results/*/*-runs.csv`` hold every run's seconds; a test checks
+the estimate of each total stays within 10 %). The calibrated reading's longer episodes (a
+704-step limit, a robot that reaches the goal under noise) make the difference."""
+MEASURED_EVAL_FACTOR = 4.53
+"""The same for the evaluations' steps: their 3,280 jobs of both readings took 992 core-seconds
+(docs/results/REPORT.md, the run's own accounting), 138 s of it the fixed part of
+:func:`eval_cost` (loading, transferring, drawing)."""
+
+
+def train_cost(run: RunConfig, reading: str = DEFAULT_READING) -> float:
+    """Expected core-seconds of a training run: a model of how episodes, GRLPR, noise and
+    transfer-initialisation cost, scaled by the reading's measured factor
+    (:data:`MEASURED_TRAIN_FACTOR`; an unknown reading is costed as the default one)."""
+    factor = MEASURED_TRAIN_FACTOR.get(reading, MEASURED_TRAIN_FACTOR[DEFAULT_READING])
+    return factor * train_episodes_cost(run) + 2.0
+
+
+def train_episodes_cost(run: RunConfig) -> float:
+    """The base model's core-seconds of a run's episodes (before the reading's factor)."""
     sim, grlpr = run.train.sim, run.train.learn.grlpr
     per_1000 = 0.75 if grlpr else 0.4
     if sim.rho is not None:
@@ -195,7 +215,7 @@ def train_cost(run: RunConfig) -> float:
         per_1000 *= 1.0 + 0.6 * (1 - sim.sigma)
     if run.init_from is not None:  # transfer-init: fewer collisions, longer episodes
         per_1000 *= 4.0
-    return per_1000 * run.train.episodes / 1000 + 2.0
+    return per_1000 * run.train.episodes / 1000
 
 
 EVAL_STEP_SHARE = {None: 1.0, 1: 0.9, 10: 0.25, 20: 0.15}
@@ -206,10 +226,10 @@ collision; under target noise most runs collide early), measured on first-guess 
 def eval_cost(config: EvalJobConfig) -> float:
     """Expected core-seconds of an evaluation: loading and transferring the policy, about
     3 microseconds a step at perfect lines, fewer steps under target noise, and drawing the
-    trajectories when asked (measured, see docs/reproduce.md)."""
+    trajectories when asked (see docs/reproduce.md), scaled by :data:`MEASURED_EVAL_FACTOR`."""
     share = EVAL_STEP_SHARE.get(config.rho, 0.15)
     steps = config.runs * config.steps * share
-    return 0.04 + 3.1e-6 * steps + (0.4 if config.trajectories else 0.0)
+    return 0.04 + MEASURED_EVAL_FACTOR * 3.1e-6 * steps + (0.4 if config.trajectories else 0.0)
 
 
 def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
@@ -219,7 +239,7 @@ def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
         for seed in seeds:
             for series in plan.series:
                 run = series_config(plan, series, seed)
-                job = Job("train", train_job, run.model_dump(), seed, train_cost(run),
+                job = Job("train", train_job, run.model_dump(), seed, train_cost(run, plan.reading),
                           depends=() if run.init_from is None else (run.init_from,),
                           label=f"{plan.reading}: {plan.name} {series.label} seed {seed}")
                 jobs.setdefault(job.key, job)

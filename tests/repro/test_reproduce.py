@@ -17,6 +17,8 @@ from repro.experiment_worlds import TARGETS
 from repro.sweep import job_key
 from rlpr.readings import DEFAULT_READING, get_reading
 
+ROOT = Path(__file__).resolve().parents[2]
+
 
 def _source_label() -> str:
     """conf's series that is also fig8's tabular source under the default reading (its
@@ -192,9 +194,32 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     # 18 training runs and 328 evaluations per seed
     assert last.startswith("1730 of 1730 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
-    assert 20 < minutes <= 45  # the cost model (measured per run) fits the 45-minute budget
+    # the committed run of this command (docs/results) took 9,671 core-seconds of training
+    # and about 496 of evaluation: 85 minutes on 2 workers (it had estimated 30)
+    assert 80 <= minutes <= 90
     assert last.endswith("on 2 worker(s)")
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("reading", ["calibrated", "first-guess"])
+def test_the_cost_model_fits_the_committed_runs(reading: str) -> None:
+    """--dry-run's estimate against what the committed reproduction's 90 runs took."""
+    import csv
+
+    from repro.configs import RunConfig
+    from repro.plans import train_cost
+    from repro.registry import REGISTRY
+
+    measured, estimated = {}, {}
+    for name in REGISTRY:
+        rows = (ROOT / "docs" / "results" / reading / name / f"{name}-runs.csv").read_text()
+        for row in csv.DictReader(rows.splitlines()):
+            measured[row["key"]] = float(row["seconds"])
+    for job in jobs_for(list(plans(FULL, reading).values()), FULL, list(range(5))):
+        if job.kind == "train":
+            estimated[job.key] = train_cost(RunConfig.model_validate(job.config), reading)
+    assert set(measured) == set(estimated) and len(measured) == 90
+    assert sum(estimated.values()) == pytest.approx(sum(measured.values()), rel=0.1)
 
 
 @pytest.mark.parametrize("argv, message", [
