@@ -12,7 +12,9 @@ async function showHealth() {
     const processes = health.workers > 1 ? ` · ${running} processes` : "";
     const mode = health.shared ? "shared session" : `one session per tab${processes}`;
     const placeholder = health.world_source === "placeholder" ? " (placeholder)" : "";
-    status.textContent = `world ${health.world}${placeholder} · ${mode}`;
+    // the server's world, where every new tab starts: a demo or a lesson may show another,
+    // and the panel's World field says which
+    status.textContent = `new tabs start in ${health.world}${placeholder} · ${mode}`;
     status.dataset.state = "ok";
   } catch (error) {
     status.textContent = `server unreachable (${error.message})`;

@@ -45,7 +45,8 @@ def test_landing_page_connects_the_viewer(
     live_app: LiveApp, browser: BrowserContext, screenshot: Callable[[Page, str], Path]
 ) -> None:
     page, viewer = open_viewer(browser, live_app)
-    expect(page.locator("#status")).to_contain_text("world office")
+    # the server's world, not the tab's: a demo may drive in another (issue 30)
+    expect(page.locator("#status")).to_contain_text("new tabs start in office")
     (session,) = wait_for(lambda: [s for s in sessions(live_app) if s["frames"] > 0],
                           what="a session that has sent a frame")
     assert session["id"].startswith("tab-")
