@@ -166,7 +166,7 @@ def test_a_demo_by_url_starts_once_the_viewer_is_there(
     known = {s["id"] for s in sessions(module_live)}
     page, _ = open_viewer(module_browser, module_live, "?demo=eq5")
     session = newest_session(module_live, known)
-    wait_for(lambda: (s := state(module_live, session))["world"] == "floor" and s["playing"],
+    wait_for(lambda: (s := state(module_live, session))["world"] == "loop" and s["playing"],
              timeout=30, what="the eq5 demo from the URL")
     assert "office-eq5-split" in state(module_live, session)["policy"]
     page.close()

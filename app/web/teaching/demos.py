@@ -52,15 +52,17 @@ DEMOS: tuple[Demo, ...] = (
     Demo(
         "eq5", "Eq. (5) transfer to an unknown world",
         "A tabular policy learned in office, transferred by Eq. (5) to psi_r alone (Section "
-        "5.2), drives in floor, a world it has never seen: no goal for it there, it wanders.",
-        Setup(world="floor", noise=Noise(), policy="office-eq5-split", learning=False,
+        "5.2), drives in loop, an office-like building it has never seen, where the paper's "
+        "claim is judged: no goal for it there, it wanders.",
+        Setup(world="loop", noise=Noise(), policy="office-eq5-split", learning=False,
               speed=15, views=_VIEWS, explain_bit="off", companion="none", play=True),
-        ("office-eq5-split", Measure(world="floor", mode="wander", runs=100))),
+        ("office-eq5-split", Measure(world="loop", mode="wander", runs=100))),
     Demo(
-        "adhoc-vs-eq5", "Ad-hoc GRLPR next to Eq. (5)",
-        "Two robots in floor: dark, a GRLPR policy from office as it is (ad-hoc transfer, "
-        "Section 5.1); orange, the Eq. (5) policy (Section 5.2). Their collisions are "
-        "counted below.",
+        "adhoc-vs-eq5", "Ad-hoc GRLPR next to Eq. (5), stress world",
+        "Two robots in floor, the stress world of Section 5.3's hard cases (not office-like: "
+        "most runs of both collide there): dark, a GRLPR policy from office as it is (ad-hoc "
+        "transfer, Section 5.1); orange, the Eq. (5) policy (Section 5.2). Their collisions "
+        "are counted below.",
         Setup(world="floor", noise=Noise(), policy="office-grlpr-split", learning=False,
               speed=15, views=_VIEWS, explain_bit="off", companion="office-eq5-split",
               play=True),
