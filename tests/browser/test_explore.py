@@ -210,10 +210,16 @@ def test_on_a_phone_the_world_fits_above_the_panel_and_a_tap_places_the_robot(
     wait_for(lambda: canvas.fits >= 1 and canvas.size is not None and
              canvas.size[0] < canvas.size[1], what="a portrait canvas fitted")
     at(module_live, session, CENTRED)
-    page.wait_for_timeout(1500)
-    where = Projection(page, module_live, session.id)
-    for corner in ((0.0, 0.0), (14.0, 0.0), (0.0, 10.0), (14.0, 10.0)):
-        assert where.inside(*corner), corner  # the whole world is in view
+    corners = ((0.0, 0.0), (14.0, 0.0), (0.0, 10.0), (14.0, 10.0))
+    # the camera's fit reaches the page after a frame or two (seconds on a loaded machine):
+    # wait until the whole world is in view, then check where
+    def in_view() -> Projection | None:
+        projection = Projection(page, module_live, session.id)
+        return projection if all(projection.inside(*c) for c in corners) else None
+
+    where = wait_for(in_view, timeout=20, what="the whole world in view")
+    for corner in corners:
+        assert where.inside(*corner), corner
         # ... and in the upper part, above the panel's sheet
         assert where.page_point(*corner)[1] < where.rect[1] + 0.45 * where.rect[3], corner
     screenshot(page, "explore-phone")
