@@ -32,7 +32,6 @@ def warm_live() -> None:
     robot placed by hand with its noise frozen (a lesson's step); a policy file read."""
     from app.web.session.exploring_agent import ExploringAgent
     from app.web.session.live_agent import LiveAgent
-    from rlpr.policy import load_policy, policy_bytes
     from rlpr.qlambda import LearnConfig
     from sim.config import SimConfig
     from sim.loading import load_world
@@ -47,13 +46,15 @@ def warm_live() -> None:
     explorer.run(1)
     explorer.freeze_noise(True)
     explorer.place((3.0, 5.0, 0.0))
-    _read_policy_back(agent.table, load_policy, policy_bytes)
+    _read_policy_back(agent.table)
 
 
-def _read_policy_back(table: Any, load_policy: Any, policy_bytes: Any) -> None:
+def _read_policy_back(table: Any) -> None:
     """Write ``table`` as a policy file and read it back (rebuilding a table's index)."""
     import tempfile
     from pathlib import Path
+
+    from rlpr.policy import load_policy, policy_bytes
 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "policy.npz"

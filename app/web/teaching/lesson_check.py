@@ -25,6 +25,7 @@ from app.web.session.setup import Noise
 from app.web.teaching.lessons import Expect, Lesson
 from rlpr.kernels import rlpr_code
 from rlpr.readings import get_reading
+from rlpr.regions import num_bits
 from sim.arrays import world_arrays
 from sim.placement import placeable
 from sim.simulator import Simulator
@@ -137,7 +138,7 @@ def _expect_problems(tab: _Tab, expect: Expect, where: str) -> list[str]:
     code = int(rlpr_code(simulator.buffers.lines, simulator.num_lines, split,
                          sim.robot_radius, values.near_depth))
     lit, _ = lit_regions(tab.variant, code)  # type: ignore[arg-type]
-    on = [k for k in range(13) if code >> k & 1]
+    on = [k for k in range(num_bits(tab.variant)) if code >> k & 1]  # type: ignore[arg-type]
     x, y, theta = tab.pose
     at = f"at ({x:g}, {y:g}, {math.degrees(theta):g} deg) psi_r has bits {on}, lights " \
          f"{sorted(lit, key=_region_order)}"
