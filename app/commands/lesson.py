@@ -76,8 +76,12 @@ def run_check(args: argparse.Namespace) -> int:
         bad = bad or bool(problems)
         if not problems:
             promised = sum(not step.expect.empty for step in lesson.steps)
+            asked = [step.question for step in lesson.steps if step.question is not None]
+            computed = sum(question.kind != "choice" for question in asked)
             print(f"{path}: ok, '{lesson.title}', {len(lesson.steps)} steps, "
-                  f"{promised} of them promising what is on screen, each computed")
+                  f"{promised} of them promising what is on screen, each computed; "
+                  f"{len(asked)} question{'s' * (len(asked) != 1)}, {computed} answer"
+                  f"{'s' * (computed != 1)} computed")
     return 2 if bad else 0
 
 

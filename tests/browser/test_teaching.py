@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
+from playwright.sync_api import BrowserContext, FrameLocator, Locator, Page, expect
 
 from app.web.server.in_thread import LiveApp
 from app.web.session.session import Session
 from app.web.teaching.demos import DEMOS, Demo
 from app.web.teaching.folders import TeachingPanel
 from app.web.teaching.lessons import Lesson
+from app.web.teaching.question import BITS_LABEL, CHECK, choice_label
 from tests.support.browser import (
     newest_session,
     open_viewer,
@@ -94,6 +95,47 @@ def test_each_demo_starts_from_the_landing_page(
     screenshot(page, f"demo-{demo.slug}")
 
 
+def in_row(viewer: FrameLocator, label: str) -> Locator:
+    """The row of the panel widget labelled ``label``."""
+    return viewer.get_by_text(label, exact=True).locator(
+        "xpath=ancestor::*[contains(@class, 'Flex-root')][1]")
+
+
+def answer_question(viewer: FrameLocator, lesson: Lesson, k: int, wrong_first: bool) -> None:
+    """Answer step ``k``'s question as a student would (``wrong_first``: one wrong try
+    before), and see the page check it."""
+    question = lesson.steps[k].question
+    assert question is not None
+    expect(viewer.get_by_text(question.prompt)).to_be_visible()
+    if question.kind == "bits":
+        bits = in_row(viewer, BITS_LABEL)
+        picks = sorted(question.bits)
+        for bit in picks[:1] if wrong_first else picks:
+            bits.get_by_role("button", name=str(bit), exact=True).click()
+        viewer.get_by_role("button", name=CHECK).click()
+        if wrong_first:
+            expect(viewer.get_by_text("Not quite:", exact=True)).to_be_visible()
+            for bit in picks[1:]:
+                bits.get_by_role("button", name=str(bit), exact=True).click()
+            viewer.get_by_role("button", name=CHECK).click()
+    elif question.kind == "action":
+        actions = in_row(viewer, "Greedy action")
+        if wrong_first:
+            wrong = next(a for a in ("forward", "left", "right") if a != question.answer)
+            actions.get_by_role("button", name=wrong, exact=True).click()
+            expect(viewer.get_by_text("Not quite:", exact=True)).to_be_visible()
+        actions.get_by_role("button", name=str(question.answer), exact=True).click()
+    else:
+        right = question.choices.index(str(question.answer))
+        if wrong_first:
+            wrong = 1 if right == 0 else 0
+            viewer.get_by_role("button", name=choice_label(wrong, question.choices[wrong])).click()
+            expect(viewer.get_by_text("Not quite:", exact=True)).to_be_visible()
+        viewer.get_by_role("button", name=choice_label(right, str(question.answer))).click()
+    expect(viewer.get_by_text("Right.", exact=True)).to_be_visible()
+    expect(viewer.get_by_text(question.explain)).to_be_visible()
+
+
 def check_step(module_live: LiveApp, viewer: FrameLocator, session: Session, lesson: Lesson,
                k: int) -> None:
     step = lesson.steps[k]
@@ -104,6 +146,8 @@ def check_step(module_live: LiveApp, viewer: FrameLocator, session: Session, les
     if step.scene.world is not None:
         wait_for(lambda: state(module_live, session)["world"] == step.scene.world,
                  what=f"world {step.scene.world}")
+    if step.question is None:
+        expect(viewer.get_by_text("Question:", exact=True)).to_have_count(0)
     if step.expect.empty:
         return
     view = module_live.context.hub.view(session.id)
@@ -132,17 +176,22 @@ def test_every_step_of_every_lesson_shows_what_it_promises(
 ) -> None:
     page, viewer, session = module_tab
     panel = teaching(module_live, session)
+    answered = 0
     for name, label in lessons(module_live):
         lesson = panel.lessons[name]
         pick(page, "lessons", label)
         for k in range(len(lesson.steps)):
             check_step(module_live, viewer, session, lesson, k)
+            if lesson.steps[k].question is not None:  # wrong, then right: the first one
+                answer_question(viewer, lesson, k, wrong_first=not answered)
+                answered += 1
             page.wait_for_timeout(700)
             screenshot(page, f"lesson-{name}-step-{k + 1}")
             button = "Finish lesson" if k == len(lesson.steps) - 1 else "Next step"
             viewer.get_by_role("button", name=button).click()
         expect(viewer.get_by_text(f"{lesson.title}: done.")).to_be_visible()
         assert panel.running is None
+    assert answered >= len(panel.lessons)  # one question at least per lesson, each answered
 
 
 def test_previous_step_goes_back_and_sets_that_step_up_again(

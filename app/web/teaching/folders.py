@@ -28,6 +28,7 @@ from app.web.teaching.companion import Companion
 from app.web.teaching.demos import DEMOS, Demo, quoted
 from app.web.teaching.explore import ExplorePanel
 from app.web.teaching.lessons import LESSONS_DIR, Lesson, LessonStep, load_lessons
+from app.web.teaching.question import QuestionView
 from app.web.teaching.stage import Stage, demo_policy, demo_policy_names, demo_policy_reading
 from sim.config import SimConfig
 
@@ -67,9 +68,10 @@ class TeachingPanel:
                  explore: ExplorePanel, *, lesson_dirs: tuple[Path, ...] | None = None
                  ) -> None:
         self._controls, self._actions, self._explore = controls, actions, explore
-        self._view = view
+        self._view, self._gui = view, gui
         self._lock = threading.Lock()
         self._running: _Running | None = None
+        self.question: QuestionView | None = None
         folders = lesson_dirs or (LESSONS_DIR, controller.storage.root / "lessons")
         self.lessons, problems = load_lessons(folders, controller.world_names(),
                                               demo_policy_names())
@@ -155,6 +157,7 @@ class TeachingPanel:
             else:
                 running.index = max(index, 0)
         if self._running is None:
+            self._clear_question()
             self.step_text.content = (f"**{running.lesson.title}**: done. Pick another lesson, "
                                       "or explore on your own.")
             self.previous.visible = self.next.visible = False
@@ -178,13 +181,41 @@ class TeachingPanel:
         scene = running.step.scene
         if scene.explain_bit is None:  # a step shows only the bit it names
             scene = scene.model_copy(update={"explain_bit": "off"})
-        self._apply(lambda: self.stage.apply(scene, f"lesson: {running.lesson.title}"),
-                    self.step_text)
+        self._clear_question()
+        index = running.index
+
+        def apply() -> None:
+            state = self.stage.apply(scene, f"lesson: {running.lesson.title}")
+            self._ask(running, index, state.variant, state.sim.num_actions)
+
+        self._apply(apply, self.step_text)
+
+    def _ask(self, running: _Running, index: int, variant: str, num_actions: int) -> None:
+        """Step ``index``'s question, under its text (in the variant and with the actions
+        its scene has now set up)."""
+        question = running.lesson.steps[index].question
+        if question is None:
+            return
+        with self._lock:
+            if self._running is not running or running.index != index or self.question:
+                return  # moved on meanwhile
+            with self._lessons_folder:
+                base, after = self.step_text.order, self.previous.order
+                self.question = QuestionView(self._gui, question, variant,  # type: ignore[arg-type]
+                                             num_actions, base + (after - base) / 10,
+                                             step=(after - base) / 10)
+
+    def _clear_question(self) -> None:
+        with self._lock:
+            question, self.question = self.question, None
+        if question is not None:
+            question.remove()
 
     def _stop_lesson(self) -> None:
         with self._lock:
             stopped, self._running = self._running is not None, None
         if stopped:
+            self._clear_question()
             self.step_text.content = LESSONS_INTRO
             self.previous.visible = self.next.visible = False
 

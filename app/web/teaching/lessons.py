@@ -2,7 +2,8 @@
 ``DATA_DIR/lessons`` (a teacher's own). Format: docs/lessons.md.
 
 A lesson is a few steps; each names the paper's section or equation, sets the scene up (a
-:class:`~app.web.session.setup.Setup`), says what to look at and asks one thing. What a step
+:class:`~app.web.session.setup.Setup`), says what to look at and asks one thing; it may also
+ask a :class:`Question` the page checks (``app.web.teaching.question``). What a step
 promises to be on screen (``expect``: regions lit, bits on or off, the explained bit's regions) is
 checked by the browser test for every step of every lesson, so it must hold right after the
 step is set up: such a step does not play.
@@ -17,11 +18,13 @@ import re
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from app.web.session.setup import Setup
 from rlpr.regions import DESCRIPTIONS
+from sim.config import ACTION_NAMES
 
 LESSONS_DIR = Path(__file__).resolve().parents[3] / "lessons"
 """The shipped lessons (``lessons/*.toml``)."""
@@ -58,6 +61,53 @@ class Expect(BaseModel):
         return not (self.lit or self.dark or self.bits_on or self.bits_off or self.outlined)
 
 
+class Question(BaseModel):
+    """A question the page checks: the bits of psi_r that are on, the greedy action, or one
+    of a few choices. ``answer`` is the right one; ``explain`` says why, shown once the
+    student has it right (or after two wrong tries, with the answer). ``rlpr-lab lesson
+    check`` computes the bits and the greedy action at the step's pose and compares."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    kind: Literal["bits", "action", "choice"] = Field(
+        description="bits: pick the bits of psi_r that are on; action: pick the greedy "
+        "action of the step's policy; choice: pick one of 'choices'")
+    prompt: str = Field(min_length=1, max_length=300)
+    choices: tuple[str, ...] = Field((), description="for kind = 'choice': 2 to 5 answers")
+    answer: tuple[int, ...] | str = Field(
+        description="bits: the bits on, e.g. [0, 1, 4, 5]; action: forward, left or right; "
+        "choice: the right one of 'choices', word for word")
+    explain: str = Field(min_length=1, max_length=600)
+
+    @model_validator(mode="after")
+    def _answer(self) -> Question:
+        if self.kind == "bits":
+            if not isinstance(self.answer, tuple) or len(set(self.answer)) != len(self.answer):
+                raise ValueError(f"answer: expected the bits that are on, each once, e.g. "
+                                 f"[0, 1, 4, 5], found {self.answer!r}")
+            if not all(0 <= bit <= 12 for bit in self.answer):
+                raise ValueError(f"answer: expected bits 0..12, found {list(self.answer)}")
+        elif self.kind == "action":
+            if self.answer not in ACTION_NAMES:
+                raise ValueError(f"answer: expected an action ({', '.join(ACTION_NAMES)}), "
+                                 f"found {self.answer!r}")
+        else:
+            if not 2 <= len(self.choices) <= 5 or len(set(self.choices)) != len(self.choices):
+                raise ValueError(f"choices: expected 2 to 5 different answers, found "
+                                 f"{len(self.choices)}")
+            if self.answer not in self.choices:
+                raise ValueError(f"answer: expected one of the choices "
+                                 f"({', '.join(map(repr, self.choices))}), found {self.answer!r}")
+        if self.kind != "choice" and self.choices:
+            raise ValueError(f"choices: only for kind = 'choice', found them for {self.kind!r}")
+        return self
+
+    @property
+    def bits(self) -> frozenset[int]:
+        """The right bits (kind 'bits')."""
+        return frozenset(self.answer) if isinstance(self.answer, tuple) else frozenset()
+
+
 class LessonStep(BaseModel):
     """One step: the scene, one or two sentences, one thing to look at or try."""
 
@@ -70,12 +120,16 @@ class LessonStep(BaseModel):
     ask: str = Field(min_length=1, max_length=300, description="the one thing to try")
     scene: Setup = Field(default_factory=Setup)
     expect: Expect = Field(default_factory=Expect)
+    question: Question | None = None
 
     @model_validator(mode="after")
     def _still(self) -> LessonStep:
         if not self.expect.empty and self.scene.play:
             raise ValueError("expect: a step that promises what is on screen must not play "
                              "(scene.play = true moves the robot and changes it)")
+        if self.question is not None and self.question.kind != "choice" and self.scene.play:
+            raise ValueError(f"question: a {self.question.kind!r} question is about the "
+                             "step's pose, so the step must not play (scene.play = true)")
         return self
 
 

@@ -162,7 +162,8 @@ def test_lesson_check_names_each_problem(tmp_path: Path,
                  "--data-dir", str(tmp_path)]) == 2
     out = capsys.readouterr().out.splitlines()
     assert out[0].endswith("1-regions.toml: ok, 'Regions and the bits of psi_r', 5 steps, 5 "
-                           "of them promising what is on screen, each computed")
+                           "of them promising what is on screen, each computed; 1 question, "
+                           "1 answer computed")
     assert out[1:] == [f"{bad}: steps[0].scene.pose[2]: Field required"]
 
 
@@ -232,7 +233,7 @@ def test_lesson_check_computes_what_a_step_promises(
         "ask = 'q'\n[steps.expect]"))
     assert main(["lesson", "check", str(files["true"]), "--data-dir", str(tmp_path)]) == 0
     assert capsys.readouterr().out.endswith("1 of them promising what is on screen, each "
-                                            "computed\n")
+                                            "computed; 0 questions, 0 answers computed\n")
     assert main(["lesson", "check", *map(str, list(files.values())[1:]), "--data-dir",
                  str(tmp_path)]) == 2
     out = capsys.readouterr().out.splitlines()
