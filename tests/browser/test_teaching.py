@@ -128,8 +128,8 @@ def answer_question(viewer: FrameLocator, lesson: Lesson, k: int, wrong_first: b
     else:
         right = question.choices.index(str(question.answer))
         if wrong_first:
-            wrong = 1 if right == 0 else 0
-            viewer.get_by_role("button", name=choice_label(wrong, question.choices[wrong])).click()
+            other = 1 if right == 0 else 0
+            viewer.get_by_role("button", name=choice_label(other, question.choices[other])).click()
             expect(viewer.get_by_text("Not quite:", exact=True)).to_be_visible()
         viewer.get_by_role("button", name=choice_label(right, str(question.answer))).click()
     expect(viewer.get_by_text("Right.", exact=True)).to_be_visible()
