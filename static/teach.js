@@ -10,6 +10,10 @@
 //     click of a tap): it places the robot or names a region, as a click does.
 //   - the header's "Demos" and "Lessons" menus (from /api/teaching), and /?demo=<slug> or
 //     /?lesson=<name>: press that demo's or lesson's button once the viewer has drawn it.
+//   - links: any other address (/?world=office&rho=10&pose=3,5,0&lesson=1-regions&step=3,
+//     app/web/teaching/links.py) goes into the panel's "Scene link" field, which sets the
+//     scene up; what the server could not open is shown under the header. The header's
+//     "Copy link" presses the panel's and copies the link it writes.
 "use strict";
 
 const DRIVE_KEYS = {
@@ -220,7 +224,9 @@ async function buildMenus() {
   const params = new URLSearchParams(window.location.search);
   const demo = teaching.demos.find((d) => d.slug === params.get("demo"));
   const lesson = teaching.lessons.find((l) => l.name === params.get("lesson"));
+  const linked = [...params.keys()].some((key) => key !== "demo" && key !== "lesson");
   if (demo) pressWhenReady(demo.label);
+  else if (linked && (lesson || !params.has("lesson"))) openLink(window.location.search);
   else if (lesson) pressWhenReady(lesson.label);
   const unknown = [["demo", params.get("demo"), !demo, teaching.demos.map((d) => d.slug)],
                    ["lesson", params.get("lesson"), !lesson,
@@ -232,9 +238,95 @@ async function buildMenus() {
   }
 }
 
+// --- links --------------------------------------------------------------------------------
+const LINK_FIELD = "Scene link";
+
+function linkInput(doc) {
+  const row = doc && widgetRow(doc, LINK_FIELD);
+  return row ? row.querySelector("input, textarea") : null;
+}
+
+// a value typed into a viser text field: React listens to the input event, not to .value
+function typeInto(input, text) {
+  const proto = input.ownerDocument.defaultView.HTMLInputElement.prototype;
+  Object.getOwnPropertyDescriptor(proto, "value").set.call(input, text);
+  input.dispatchEvent(new Event("input", { bubbles: true }));
+}
+
+// the panel's answer under the field: "Link opened: ..." or "Link not opened: ..."
+function linkAnswer(doc) {
+  for (const element of doc.querySelectorAll("p, div")) {
+    const text = element.textContent.trim();
+    if (element.children.length <= 12 && /^Link (not )?opened:/.test(text)) return text;
+  }
+  return null;
+}
+
+function openLink(link, timeoutMs = 60000) {
+  const start = performance.now();
+  const tryOnce = () => {
+    const doc = viewerDocument();
+    const input = linkInput(doc);
+    if (input) {
+      typeInto(input, link);
+      waitForAnswer(doc, start, timeoutMs);
+    } else if (performance.now() - start < timeoutMs) {
+      setTimeout(tryOnce, 300);
+    } else {
+      showNote("the viewer did not load: the link was not opened");
+    }
+  };
+  tryOnce();
+}
+
+function waitForAnswer(doc, start, timeoutMs) {
+  const answer = linkAnswer(doc);
+  if (answer && answer.startsWith("Link not opened:")) {
+    showNote(answer.replace(/\s*\n\s*/g, " · "));
+  } else if (!answer && performance.now() - start < timeoutMs) {
+    setTimeout(() => waitForAnswer(doc, start, timeoutMs), 300);
+  }
+}
+
+async function copyText(text) {
+  try {
+    await navigator.clipboard.writeText(text);
+    return true;
+  } catch (error) { // not a secure context (http on a LAN address), or no permission
+    const area = document.createElement("textarea");
+    area.value = text;
+    document.body.appendChild(area);
+    area.select();
+    const copied = document.execCommand && document.execCommand("copy");
+    area.remove();
+    return Boolean(copied);
+  }
+}
+
+async function copyLink() {
+  const doc = viewerDocument();
+  const input = linkInput(doc);
+  if (!input || !clickButton(doc, null, "Copy link")) {
+    showNote("the viewer has not drawn its panel yet: try again in a moment");
+    return;
+  }
+  const before = input.value;
+  const start = performance.now();
+  // the server writes the link into the field; the same scene gives the same link again
+  while (input.value === before && performance.now() - start < 1500) {
+    await new Promise((resolve) => setTimeout(resolve, 100));
+  }
+  const url = `${window.location.origin}/${input.value}`;
+  const copied = await copyText(url);
+  showNote(copied ? `Link copied: ${url}` : `Copy this link: ${url}`, "link-note");
+}
+document.getElementById("copy-link").addEventListener("click", copyLink);
+
 // a line under the header that says what the page could not do; closed with its button
-function showNote(text) {
+function showNote(text, id = null) {
+  if (id) document.getElementById(id)?.remove();
   const note = document.createElement("p");
+  if (id) note.id = id;
   note.className = "note";
   note.setAttribute("role", "status");
   note.textContent = text;

@@ -71,6 +71,12 @@ class ActionPanel:
         self._options.q_map_quantity = (
             "max Q" if self.q_quantity.value == "max Q" else "greedy action")
 
+    def views(self) -> Views:
+        """The teaching views as the boxes show them now."""
+        return Views(regions=bool(self.regions.value), labels=bool(self.labels.value),
+                     q_map=bool(self.q_map.value), q_map_heading=float(self.q_heading.value),
+                     traces=bool(self.traces.value))
+
     def reflect_views(self, views: Views) -> None:
         """A demo or lesson chose the views (app.web.teaching.stage): the boxes follow, and so do
         the scene's options and the session's view."""

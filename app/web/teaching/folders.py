@@ -23,11 +23,14 @@ from app.web.panel.controller import SessionController
 from app.web.panel.controls import ControlPanel
 from app.web.panel.view import SessionView
 from app.web.session.livecurve import LiveCurve
-from app.web.session.setup import Views
+from app.web.session.session_state import SessionState
+from app.web.session.setup import NEW_LEARNER, Views
+from app.web.session.world_view import WorldView
 from app.web.teaching.companion import Companion
 from app.web.teaching.demos import DEMOS, Demo, quoted
 from app.web.teaching.explore import ExplorePanel
 from app.web.teaching.lessons import LESSONS_DIR, Lesson, LessonStep, load_lessons
+from app.web.teaching.link_panel import LinkPanel
 from app.web.teaching.question import QuestionView
 from app.web.teaching.stage import Stage, demo_policy, demo_policy_names, demo_policy_reading
 from sim.config import SimConfig
@@ -96,6 +99,7 @@ class TeachingPanel:
         self.companion = Companion(scene, demo_policy, self.two_robots,
                                    readings=demo_policy_reading)
         self.stage = Stage(controller, self, self.companion)
+        self.link = LinkPanel(gui, self, order=-0.4)
         view.frame_followers += [self.curve.show, self.companion.show]
 
     # --- demos ----------------------------------------------------------------------------
@@ -128,12 +132,15 @@ class TeachingPanel:
         button.on_click(lambda event: self.start_lesson(name) if _by_person(event) else None)
         return button
 
-    def start_lesson(self, name: str) -> None:
+    def start_lesson(self, name: str, step: int = 0) -> None:
+        """Start lesson ``name`` at step ``step`` (from 0), setting that step's scene up."""
         lesson = self.lessons.get(name)
         if lesson is None:
             raise ValueError(f"no lesson {name!r} (lessons: {', '.join(self.lessons)})")
+        if not 0 <= step < len(lesson.steps):
+            raise ValueError(f"lesson {name!r} has steps 1 to {len(lesson.steps)}")
         with self._lock:
-            self._running = _Running(name, lesson)
+            self._running = _Running(name, lesson, step)
         self.demo_text.content = DEMOS_INTRO
         self._show_step()
 
@@ -219,6 +226,25 @@ class TeachingPanel:
             self.step_text.content = LESSONS_INTRO
             self.previous.visible = self.next.visible = False
 
+    # --- what the tab shows, for a link -------------------------------------------------
+    def views(self) -> Views:
+        return self._actions.views()
+
+    def explain_bit(self) -> int | str:
+        selection = self._explore.selection
+        return selection[1] if selection is not None and selection[0] == "bit" else "off"
+
+    def shown_policy(self, state: SessionState) -> str | None:
+        """The demo policy (or "new") the session's table came from; None: a table of this
+        tab's own (trained here, loaded from a file, transferred)."""
+        adopted = self.stage.adopted
+        if adopted is not None and state.policy == adopted[1]:
+            return adopted[0]
+        return NEW_LEARNER if state.policy.startswith("new learner") else None
+
+    def view_world(self) -> WorldView:
+        return self._view.world.world
+
     # --- applying and following -----------------------------------------------------------
     def _apply(self, apply: Callable[[], object], message: viser.GuiMarkdownHandle) -> None:
         try:
@@ -246,6 +272,7 @@ class TeachingPanel:
                 self._view.frame_followers.remove(follow)
         self.companion.remove()
         self.curve.remove()
+        self.link.remove()
         self._demos_folder.remove()
         self._lessons_folder.remove()
 

@@ -104,6 +104,9 @@ class Stage:
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()  # one setup at a time per session
+        self.adopted: tuple[str, str] | None = None
+        """(policy, label) of the last table a setup adopted: a demo policy's name or "new",
+        and the session's label for it (its ``state.policy`` while that table is in use)."""
 
     def apply(self, setup: Setup, label: str) -> SessionState:
         """Apply ``setup`` (ValueError, nothing sent, when its world or policy cannot be
@@ -166,9 +169,11 @@ class Stage:
             grlpr = state.learn.grlpr if setup.grlpr is None else setup.grlpr
             sim = state.sim
             table = new_table(sim.num_rays + 1, sim.num_actions, 1 << num_bits(variant))
-            return AdoptPolicy(table, variant, grlpr, f"new learner ({label})", setup.learning)
+            self.adopted = (NEW_LEARNER, f"new learner ({label})")
+            return AdoptPolicy(table, variant, grlpr, self.adopted[1], setup.learning)
         name = str(setup.policy)
         loaded = self.policies(name)
         check_fits(loaded, state.sim, f"demo policy {name!r}")
+        self.adopted = (name, f"{name} ({label})")
         return AdoptPolicy(loaded.table, loaded.variant, loaded.grlpr,  # type: ignore[arg-type]
-                           f"{name} ({label})", setup.learning, reading=self.readings(name))
+                           self.adopted[1], setup.learning, reading=self.readings(name))
