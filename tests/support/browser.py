@@ -72,7 +72,8 @@ def open_viewer(browser: BrowserContext, live: LiveApp, path: str = "") -> tuple
     page = browser.new_page()
     page.goto(live.url + path)
     viewer = page.frame_locator("#viewer")
-    expect(viewer.get_by_role("button", name="Step", exact=True)).to_be_visible(timeout=CONNECT_TIMEOUT_MS)
+    step = viewer.get_by_role("button", name="Step", exact=True)  # not "Next step"
+    expect(step).to_be_visible(timeout=CONNECT_TIMEOUT_MS)
     notice = viewer.locator(".mantine-Notification-root", has_text="Software WebGL")
     if notice.count():  # SwiftShader's notice covers the top-left corner of the scene
         notice.locator("button").click()
