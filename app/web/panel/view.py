@@ -18,11 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.reference_curves import Setting, reference_for
 from app.web.panel.controller import CurvePoint, TrainingListener, TransferResult
 from app.web.panel.html import bits_html, learning_html, legend_html, q_bars_html, text_html
 from app.web.scene.framecost import FrameCosts
 from app.web.scene.overlays import MapQuantity, PerceptionView, QMapView, RegionsView, TraceView
 from app.web.scene.world_scene import RobotPose, WorldScene
+from app.web.session.livecurve import CurvePlot, reference_setting
 from app.web.session.session_state import Frame, SessionState
 from app.web.session.world_view import WorldView
 from rlpr.readings import DEFAULT_READING, get_reading
@@ -118,21 +120,16 @@ class InfoPanel(TrainingListener):
         with self._curve_folder:
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.training = gui.add_markdown("No background training yet.")
-            # viser 1.1.1: a uPlot created with empty data never draws later data; one dummy
-            # point and hidden until the first test block works.
-            dummy = np.zeros(1)
-            self.curve = gui.add_uplot(
-                data=(dummy, dummy, dummy), visible=False,
-                series=(
-                    viser.uplot.Series(label="episodes"),
-                    viser.uplot.Series(label="success", stroke="#2f9e44", width=2),
-                    viser.uplot.Series(label="collisions", stroke="#e03131", width=2),
-                ),
-                scales={"x": viser.uplot.Scale(time=False, auto=True),
-                        "y": viser.uplot.Scale(range=(0.0, 1.05))},
-                title="test blocks (greedy, fixed starts)", aspect=1.6)
+            # the test blocks with the reference behind them (app.web.session.livecurve),
+            # hidden until the first test block
+            self.curve_plot = CurvePlot(gui, title="test blocks (greedy, fixed starts)",
+                                        labels=("success", "collisions"), visible=False)
+            self.curve = self.curve_plot.handle
+            self.reference = self.curve_plot.switch  # the live curve may follow it too
             self.transfer = gui.add_markdown("")
         self._world = world
+        self._points: list[CurvePoint] = []  # the background training's, for redrawing
+        self._setting: Setting | None = None  # the session's, for the curve's reference
 
     def _set(self, key: str, handle: viser.GuiMarkdownHandle | viser.GuiHtmlHandle,
              content: str) -> None:
@@ -155,6 +152,7 @@ class InfoPanel(TrainingListener):
         than anyone reads)."""
         lap = costs.lap if costs is not None else _no_lap
         state = frame.state
+        self._follow_setting(state)
         if frame.world is not self._world:
             self._world = frame.world
             self.legend.content = legend_html(frame.world.arrays.landmarks, state.sim.num_actions)
@@ -206,18 +204,36 @@ class InfoPanel(TrainingListener):
     def training_curve(self, points: list[CurvePoint]) -> None:
         start = time.thread_time_ns()
         with self._lock:
-            self.curve.data = (
-                np.array([p.episode for p in points], float),
-                np.array([p.success_rate for p in points], float),
-                np.array([p.collision_rate for p in points], float),
-            )
-            self.curve.visible = True
+            self._points = points
+            self._draw_curve()
+            self.curve_plot.set_visible(True)
             last = points[-1]
             self.training.content = (
                 f"{last.episode} episodes: success **{last.success_rate:.0%}**, "
                 f"collisions **{last.collision_rate:.0%}** ({len(points)} test blocks)")
             self.progress.visible = True
         self.costs.add("curve", time.thread_time_ns() - start)
+
+    def _follow_setting(self, state: SessionState) -> None:
+        """A new reading or noise of the session redraws the curve's reference."""
+        setting = reference_setting(state)
+        if setting == self._setting:
+            return
+        with self._lock:
+            self._setting = setting
+            if self._points:
+                self._draw_curve()
+
+    def _draw_curve(self) -> None:
+        """The background training's test blocks and, behind them, the reference of the
+        session's current setting (under ``self._lock``)."""
+        points = self._points
+        reference = None if self._setting is None else reference_for(self._setting)
+        self.curve_plot.draw(
+            np.array([p.episode for p in points], float),
+            np.array([p.success_rate for p in points], float),
+            np.array([p.collision_rate for p in points], float), reference,
+            "Green: this training's greedy test blocks (fixed starts), like the band.")
 
     def show_transfer(self, result: TransferResult | str) -> None:
         if isinstance(result, str):

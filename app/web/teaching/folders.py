@@ -95,7 +95,7 @@ class TeachingPanel:
                 "" if not problems else "**Lessons not loaded:**  \n" + "  \n".join(problems))
         self.previous.on_click(lambda event: self._move(-1, event))
         self.next.on_click(lambda event: self._move(+1, event))
-        self.curve = LiveCurve(gui)
+        self.curve = LiveCurve(gui, switch=view.info.reference)  # one checkbox for both
         self.companion = Companion(scene, demo_policy, self.two_robots,
                                    readings=demo_policy_reading)
         self.stage = Stage(controller, self, self.companion)
