@@ -18,7 +18,7 @@ from importlib.metadata import entry_points
 from app.errors import UserError, printable
 
 COMMAND_MODULES = ("world", "demo", "lesson", "train", "evaluate", "transfer", "serve",
-                   "reproduce", "readings")
+                   "record", "reproduce", "readings")
 PLUGIN_GROUP = "rlpr_lab.commands"
 """Entry points of command groups from other packages: each names a ``register(subparsers)``."""
 

@@ -189,14 +189,17 @@ class SessionHub:
 
     def _controls(self, gui: viser.GuiApi, session: Session, view: SessionView,
                   controller: SessionController, scene: viser.SceneApi,
-                  steers: Callable[[int], bool]) -> _Controls:
-        """The steering panel; ``steers(client_id)``: whose scene gestures count."""
+                  steers: Callable[[int], bool],
+                  download: Callable[[str, bytes], None] | None = None) -> _Controls:
+        """The steering panel; ``steers(client_id)``: whose scene gestures count;
+        ``download``: a file to the panel's browser."""
         controls = ControlPanel(gui, session.send, session.state, with_status=False,
                                 worlds=controller)
         actions = ActionPanel(gui, session.send, controller, view.options, view.info,
                               session.state.world)
         explore = ExplorePanel(gui, scene, session.send, view, session.state, steers=steers)
-        teaching = TeachingPanel(gui, scene, view, controller, controls, actions, explore)
+        teaching = TeachingPanel(gui, scene, view, controller, controls, actions, explore,
+                                 download=download)
         view.followers[:] = [controls.show]
         return _Controls(controls, actions, explore, teaching)
 
@@ -297,7 +300,8 @@ class SessionHub:
             session, client.scene, client.gui, client.atomic, client.flush,
             lambda w: canvas.set_world(w.arrays.bounds))
         panel = self._controls(client.gui, session, view, controller, client.scene,
-                               lambda client_id: client_id == client.client_id)
+                               lambda client_id: client_id == client.client_id,
+                               _downloader(client))
         with self._lock:
             self._panels[client.client_id] = panel
         session.start()
@@ -358,7 +362,8 @@ class SessionHub:
             if old_client is not None:
                 self._add_viewer_widgets(old_client)
         panel = self._controls(client.gui, session, view, controller, self._server.scene,
-                               lambda client_id: client_id == self._presenter)
+                               lambda client_id: client_id == self._presenter,
+                               _downloader(client))
         with self._lock:
             self._panels[client.client_id] = panel
         log.info("client %s is the presenter", client.client_id)
@@ -377,3 +382,9 @@ class SessionHub:
         button.on_click(take_over)
         with self._lock:
             self._viewer_widgets[client.client_id] = [note, token, button]
+
+
+def _downloader(client: viser.ClientHandle) -> Callable[[str, bytes], None]:
+    """A file to ``client``'s browser, saved at once (the click that asked was the
+    person's; viser's default shows a link in a notification instead)."""
+    return lambda name, data: client.send_file_download(name, data, save_immediately=True)

@@ -32,6 +32,7 @@ from app.web.teaching.explore import ExplorePanel
 from app.web.teaching.lessons import LESSONS_DIR, Lesson, LessonStep, load_lessons
 from app.web.teaching.link_panel import LinkPanel
 from app.web.teaching.question import QuestionView
+from app.web.teaching.record_panel import Download, RecordPanel
 from app.web.teaching.stage import Stage, demo_policy, demo_policy_names, demo_policy_reading
 from sim.config import SimConfig
 
@@ -68,8 +69,9 @@ class TeachingPanel:
 
     def __init__(self, gui: viser.GuiApi, scene: viser.SceneApi, view: SessionView,
                  controller: SessionController, controls: ControlPanel, actions: ActionPanel,
-                 explore: ExplorePanel, *, lesson_dirs: tuple[Path, ...] | None = None
-                 ) -> None:
+                 explore: ExplorePanel, *, lesson_dirs: tuple[Path, ...] | None = None,
+                 download: Download | None = None) -> None:
+        """``download(name, data)``: send a file to the tab's browser (the recording)."""
         self._controls, self._actions, self._explore = controls, actions, explore
         self._view, self._gui = view, gui
         self._lock = threading.Lock()
@@ -100,6 +102,7 @@ class TeachingPanel:
                                    readings=demo_policy_reading)
         self.stage = Stage(controller, self, self.companion)
         self.link = LinkPanel(gui, self, order=-0.4)
+        self.recording = RecordPanel(gui, view, download, order=-0.35)
         view.frame_followers += [self.curve.show, self.companion.show]
 
     # --- demos ----------------------------------------------------------------------------
@@ -273,6 +276,7 @@ class TeachingPanel:
         self.companion.remove()
         self.curve.remove()
         self.link.remove()
+        self.recording.remove()
         self._demos_folder.remove()
         self._lessons_folder.remove()
 
