@@ -24,7 +24,7 @@ from pydantic import (
 )
 
 from rlpr.readings import Reading
-from rlpr.regions import Variant
+from rlpr.regions import TauPrime, Variant
 from rlpr.training import TrainConfig
 
 METHODS = {"adhoc": "ad-hoc GRLPR", "vote": "Eq. (5)", "weighted": "Eq. (2)"}
@@ -113,6 +113,18 @@ class EvalJobConfig(BaseModel):
     runs: int = 32
     steps: int = 1_000
     trajectories: bool = False
+    tau_prime: TauPrime = Field(
+        "piece", description="How the policy's psi_r computes tau': 'piece' the paper's Eq. (1); "
+        "'wall' [what-if, not the paper's] by wall identity (rlpr.regions.TauPrime, eq5-cause).")
+
+    @model_serializer(mode="wrap")
+    def _without_paper_tau_prime(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """``tau_prime`` is in the dump (and the key) only for the what-if, so every
+        evaluation as the paper computes it keeps the key it had before the field existed."""
+        data: dict[str, Any] = handler(self)
+        if data.get("tau_prime") == "piece":
+            data.pop("tau_prime", None)
+        return data
 
 
 def checkpoint_episodes(episodes: int, test_every: int, count: int) -> list[int]:

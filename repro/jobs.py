@@ -189,10 +189,10 @@ def _evaluate(config: dict[str, Any], seed: int, out: str) -> dict[str, Any]:
     world = load_world(spec.world)
     evaluation = evaluate(policy, world, sim, EvalConfig(mode="wander", runs=spec.runs,
                                                          steps=spec.steps, seed=seed),
-                          near_depth_of(meta))
+                          near_depth_of(meta), tau_prime=spec.tau_prime)
     result = {"key": key, "kind": "eval", "seed": seed, "source": spec.source,
               "checkpoint": spec.checkpoint, "method": spec.method, "rho": spec.rho,
-              "conf": conf, **evaluation.summary()}
+              "tau_prime": spec.tau_prime, "conf": conf, **evaluation.summary()}
     if spec.trajectories:
         _write_trajectories(folder, evaluation, world, spec, result)
     result["seconds"] = round(time.perf_counter() - start, 3)
@@ -221,6 +221,8 @@ def _write_trajectories(folder: Path, evaluation: Any, world: Any, spec: EvalJob
     from rlpr.trajectories import plot_trajectories, save_trajectories_json
 
     noise = "perfect lines" if spec.rho is None else f"rho = {spec.rho}"
+    if spec.tau_prime == "wall":
+        noise += ", tau' by wall (what-if)"
     label = f"{METHODS[spec.method]}, checkpoint {spec.checkpoint} episodes"
     title = (f"{world.name}, wander, {noise}: {label}\n{spec.runs} runs, collisions "
              f"{result['collision_rate']:.0%}, mean clearance {result['mean_clearance']:.2f} m")

@@ -30,7 +30,7 @@ from repro.experiment_worlds import SOURCE_WORLD
 from repro.jobs import eval_job, train_job
 from repro.sweep import Job, job_key
 from rlpr.readings import DEFAULT_READING, Reading, get_reading
-from rlpr.regions import Variant
+from rlpr.regions import TauPrime, Variant
 
 if TYPE_CHECKING:
     from repro.claims import Claim
@@ -80,6 +80,7 @@ class EvalItem:
     rho: int | None
     world: str  # where the policy wanders
     trajectories_seed0: bool = False
+    tau_prime: TauPrime = "piece"  # "wall": the what-if of rlpr.regions.TauPrime (eq5-cause)
 
 
 @dataclass(frozen=True)
@@ -178,7 +179,8 @@ def eval_config(plan: Plan, item: EvalItem, scale: Scale, seed: int) -> EvalJobC
                          checkpoint=checkpoints_of(plan, item.series)[item.checkpoint_index],
                          method=item.method, world=item.world, rho=item.rho,
                          runs=scale.eval_runs, steps=scale.eval_steps,
-                         trajectories=item.trajectories_seed0 and seed == 0)
+                         trajectories=item.trajectories_seed0 and seed == 0,
+                         tau_prime=item.tau_prime)
 
 
 # --- jobs and their cost -----------------------------------------------------------------------
@@ -223,11 +225,20 @@ EVAL_STEP_SHARE = {None: 1.0, 1: 0.9, 10: 0.25, 20: 0.15}
 collision; under target noise most runs collide early), measured on first-guess sources."""
 
 
+TAU_BY_WALL_STEP_SHARE = 1.0
+"""The step share of eq5-cause's what-if evaluations (tau' by wall identity): their runs mostly
+survive (5.6 % collided at target rho = 10 in its full run, seeds 0-2, against 56.9 % with the
+paper's tau'), so they last about as long as runs with perfect lines."""
+
+
 def eval_cost(config: EvalJobConfig) -> float:
     """Expected core-seconds of an evaluation: loading and transferring the policy, about
-    3 microseconds a step at perfect lines, fewer steps under target noise, and drawing the
-    trajectories when asked (see docs/reproduce.md), scaled by :data:`MEASURED_EVAL_FACTOR`."""
+    3 microseconds a step at perfect lines, fewer steps under target noise (unless tau' is by
+    wall identity), and drawing the trajectories when asked (see docs/reproduce.md), scaled
+    by :data:`MEASURED_EVAL_FACTOR`."""
     share = EVAL_STEP_SHARE.get(config.rho, 0.15)
+    if config.tau_prime == "wall":
+        share = TAU_BY_WALL_STEP_SHARE
     steps = config.runs * config.steps * share
     return 0.04 + MEASURED_EVAL_FACTOR * 3.1e-6 * steps + (0.4 if config.trajectories else 0.0)
 
@@ -250,6 +261,8 @@ def jobs_for(selected: list[Plan], scale: Scale, seeds: list[int]) -> list[Job]:
                           label=f"{plan.reading}: {plan.name} {METHODS[item.method]} of "
                           f"{item.series} at "
                           f"{config.checkpoint} episodes in {item.world}, target rho "
-                          f"{item.rho}, seed {seed}")
+                          f"{item.rho}" + ("" if item.tau_prime == "piece" else
+                                           f", tau' by {item.tau_prime} (what-if)")
+                          + f", seed {seed}")
                 jobs.setdefault(job.key, job)
     return list(jobs.values())

@@ -8,7 +8,8 @@ example: ``docs/library.md``)::
 
 * the regions and psi_r: :class:`RegionConfig`, :data:`Variant`, :class:`Region`,
   :func:`boundary_segments`, :func:`bit_labels`, :func:`num_bits`, :func:`rlpr_code`
-  (:mod:`rlpr.regions`, :mod:`rlpr.kernels`). The region polygons are
+  (:mod:`rlpr.regions`, :mod:`rlpr.kernels`); the what-if tau' by wall identity, not the
+  paper's: :data:`TauPrime`, :func:`rlpr_code_by_wall`. The region polygons are
   ``rlpr.regions.regions(variant, config)``: a package attribute of that name would hide the
   module ``rlpr.regions``;
 * training (Section 4.1): :class:`TrainConfig` with its :class:`LearnConfig`,
@@ -28,7 +29,7 @@ The Gymnasium registration (``import rlpr.env``) is not imported here: it loads 
 """
 
 from rlpr.evaluation import EvalConfig, Evaluation, LoadedPolicy, evaluate, load_any_policy
-from rlpr.kernels import rlpr_code
+from rlpr.kernels import rlpr_code, rlpr_code_by_wall
 from rlpr.policy import Policy, load_policy, load_transferred, save_policy, save_transferred
 from rlpr.qlambda import LearnConfig
 from rlpr.readings import DEFAULT_READING, Reading, get_reading, reading_names
@@ -37,6 +38,7 @@ from rlpr.regions import (
     VARIANTS,
     Region,
     RegionConfig,
+    TauPrime,
     Variant,
     bit_labels,
     boundary_segments,
@@ -72,6 +74,7 @@ __all__ = [
     "Reading",
     "Region",
     "RegionConfig",
+    "TauPrime",
     "TestBlock",
     "TrainConfig",
     "TrainState",
@@ -92,6 +95,7 @@ __all__ = [
     "policy_meta",
     "reading_names",
     "rlpr_code",
+    "rlpr_code_by_wall",
     "run_training",
     "save_policy",
     "save_transferred",

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from rlpr.kernels import rlpr_code
+from rlpr.kernels import rlpr_code, rlpr_code_by_wall
 from rlpr.qlambda import (
     LearnParams,
     Traces,
@@ -36,6 +36,9 @@ class ReprParams(NamedTuple):
     split: bool  # the variant of Fig. 2(c) instead of Eq. (1)
     box_half_size: float
     near_depth: float
+    # [what-if, not the paper's] tau' by wall identity (rlpr.kernels.rlpr_code_by_wall) instead
+    # of Eq. (1)'s one piece; only evaluations set it (rlpr.evaluation.evaluate's tau_prime)
+    tau_by_wall: bool = False
 
 
 class EpisodeStats(NamedTuple):
@@ -49,11 +52,35 @@ def new_stats(n: int) -> EpisodeStats:
 
 
 @njit(cache=True)
+def detected_line_ids(buf: SensorBuffers, params: SimParams, num_lines: int) -> np.ndarray:
+    """Which wall each of the first ``num_lines`` detected segments of ``buf.lines`` comes
+    from: the index of the line of collinear walls (``sim/lines.py``) with ``merge_collinear``,
+    else of the wall, i.e. of the unit the noise model cuts into pieces. These are the ids
+    ``sim.kernels.sensing.detect_lines`` keeps beside the pieces: ``piece_wall`` under rho
+    noise, else the visible (merged) intervals' own."""
+    if params.rho >= 0:
+        return buf.piece_wall[:num_lines]
+    if params.merge_collinear:
+        return buf.merged_line[:num_lines]
+    return buf.vis_wall[:num_lines]
+
+
+@njit(cache=True)
+def observed_code(buf: SensorBuffers, params: SimParams, rp: ReprParams, num_lines: int) -> int:
+    """psi_r of the detected segments in ``buf``: Eq. (1) (or the split variant), or with
+    ``rp.tau_by_wall`` the what-if's tau' by wall identity."""
+    if rp.tau_by_wall:
+        return int(rlpr_code_by_wall(buf.lines, detected_line_ids(buf, params, num_lines),
+                                     num_lines, rp.split, rp.box_half_size, rp.near_depth))
+    return int(rlpr_code(buf.lines, num_lines, rp.split, rp.box_half_size, rp.near_depth))
+
+
+@njit(cache=True)
 def sense_key(pose: np.ndarray, world: WorldArrays, params: SimParams, rp: ReprParams,
               rng: np.random.Generator, buf: SensorBuffers, key: np.ndarray) -> int:
     """Observe at ``pose`` and write psi = (c1..c7, psi_r) into ``key``; returns psi_r."""
     n_lines = observe(pose, world.walls, world.landmarks, params, rng, buf)
-    code = rlpr_code(buf.lines, n_lines, rp.split, rp.box_half_size, rp.near_depth)
+    code = observed_code(buf, params, rp, n_lines)
     num_rays = buf.landmarks.shape[0]
     for k in range(num_rays):
         key[k] = buf.landmarks[k]

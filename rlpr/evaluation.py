@@ -38,7 +38,7 @@ from rlpr.episodes import ReprParams, sense_key
 from rlpr.policy import RLPR_ONLY_KIND, Policy, load_policy, load_transferred
 from rlpr.qlambda import greedy, q_values
 from rlpr.qtable import QTable, find, new_table
-from rlpr.regions import DEFAULT_NEAR_DEPTH, num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, TAU_PRIME_MODES, TauPrime, num_bits
 from rlpr.transfer import TransferredPolicy
 from sim.arrays import WorldArrays, world_arrays
 from sim.config import COLLISION, GOAL, RUNNING, STATUS_NAMES, TIMEOUT, SimConfig, SimParams
@@ -379,8 +379,17 @@ def start_poses(world: World, sim: SimConfig, config: EvalConfig) -> np.ndarray:
 
 
 def evaluate(policy: LoadedPolicy, world: World, sim: SimConfig, config: EvalConfig,
-             near_depth: float = DEFAULT_NEAR_DEPTH) -> Evaluation:
-    """Run ``config.runs`` greedy runs of ``policy`` in ``world`` under ``sim``'s noise."""
+             near_depth: float = DEFAULT_NEAR_DEPTH, *,
+             tau_prime: TauPrime = "piece") -> Evaluation:
+    """Run ``config.runs`` greedy runs of ``policy`` in ``world`` under ``sim``'s noise.
+
+    ``tau_prime``: ``"piece"`` is the paper's Eq. (1); ``"wall"`` is a what-if, **not the
+    paper's**: the policy sees tau' by wall identity (``rlpr.regions.TauPrime``), so holes no
+    longer turn its tau' bits off. It changes what the policy observes, nothing else (the
+    same starts and simulator); with perfect lines both give the same runs.
+    """
+    if tau_prime not in TAU_PRIME_MODES:
+        raise ValueError(f"tau_prime: expected one of {TAU_PRIME_MODES}, got {tau_prime!r}")
     table = policy.table
     if table.keys.shape[1] != sim.num_rays + 1:
         raise ValueError(f"the policy has {table.keys.shape[1] - 1} landmark scans, "
@@ -393,7 +402,8 @@ def evaluate(policy: LoadedPolicy, world: World, sim: SimConfig, config: EvalCon
         sim = SimConfig.model_validate({**sim.model_dump(), "step_limit": steps})
     params = sim.kernel_params()
     arrays = world_arrays(world)
-    rp = ReprParams(policy.variant == "split", sim.robot_radius, near_depth)
+    rp = ReprParams(policy.variant == "split", sim.robot_radius, near_depth,
+                    tau_by_wall=tau_prime == "wall")
     ep = EvalParams(config.mode == "wander", steps, config.band_ratio, config.side_range)
     record = new_record(config.runs, steps)
     evaluation_episodes(arrays, params, rp, policy.grlpr, ep, np.random.default_rng(config.seed),

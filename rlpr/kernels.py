@@ -13,6 +13,10 @@ The regions are those of ``rlpr/regions.py`` (robot frame, +y heading, +x right,
   bounding-box reject against the union of the near boxes (most walls are far away).
 
 Bit order as in ``rlpr.regions.bit_labels`` and ``docs/architecture.md``.
+
+:func:`rlpr_code_by_wall` is a what-if, **not the paper's** Eq. (1): tau' by wall identity
+(``rlpr.regions.TauPrime``), used to measure what the hole flips of tau' cost an Eq. (5)
+policy (``rlpr-lab reproduce eq5-cause``).
 """
 
 from __future__ import annotations
@@ -23,6 +27,20 @@ from numba import njit
 # Bit positions of the boundary rays, (eq1, split). Ray names: side of the box, then which way.
 _EQ1_TAU_BITS = 6
 _SPLIT_TAU_BITS = 8
+
+_INF = np.inf
+# The ring regions as closed boxes in units of r (xmin, xmax, ymin, ymax; unbounded sides
+# infinite) and a diagonal half-plane (0 none, 1 y <= x, 2 y >= x, 3 y >= -x, 4 y <= -x), in
+# the order of rlpr.regions.RING_EQ1 / RING_SPLIT; the what-if's tau' (rlpr_code_by_wall) only.
+_RING_EQ1 = np.array([
+    (1.0, _INF, -_INF, -1.0, 0), (1.0, _INF, -1.0, 1.0, 0), (1.0, _INF, 1.0, _INF, 0),
+    (-1.0, 1.0, 1.0, _INF, 0), (-_INF, -1.0, 1.0, _INF, 0), (-_INF, -1.0, -1.0, 1.0, 0),
+    (-_INF, -1.0, -_INF, -1.0, 0), (-1.0, 1.0, -_INF, -1.0, 0)])
+_RING_SPLIT = np.array([
+    (1.0, _INF, -_INF, -1.0, 0), (1.0, _INF, -1.0, 1.0, 0), (1.0, _INF, 1.0, _INF, 1),
+    (1.0, _INF, 1.0, _INF, 2), (-1.0, 1.0, 1.0, _INF, 0), (-_INF, -1.0, 1.0, _INF, 3),
+    (-_INF, -1.0, 1.0, _INF, 4), (-_INF, -1.0, -1.0, 1.0, 0), (-_INF, -1.0, -_INF, -1.0, 0),
+    (-1.0, 1.0, -_INF, -1.0, 0)])
 
 
 @njit(cache=True, inline="always")
@@ -152,3 +170,75 @@ def segment_codes(
             lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3], split, box_half_size, near_depth
         )
     return out
+
+
+@njit(cache=True, inline="always")
+def _below(p0: float, d: float, bound: float, t0: float, t1: float) -> tuple[float, float]:
+    """[t0, t1] narrowed to where ``p0 + t d <= bound`` (empty: t0 > t1)."""
+    if d == 0.0:
+        return (t0, t1) if p0 <= bound else (1.0, 0.0)
+    t = (bound - p0) / d
+    return (t0, min(t1, t)) if d > 0.0 else (max(t0, t), t1)
+
+
+@njit(cache=True)
+def ring_regions(x0: float, y0: float, x1: float, y1: float, split: bool,
+                 r: float) -> np.int64:
+    """Which ring regions the segment meets: bit j = ``rlpr.regions.ring_names(variant)[j]``
+    (closed, unbounded regions; Liang-Barsky against each region's box and diagonal)."""
+    ring = _RING_SPLIT if split else _RING_EQ1
+    dx, dy = x1 - x0, y1 - y0
+    mask = np.int64(0)
+    for j in range(ring.shape[0]):
+        t0, t1 = _slab(x0, dx, ring[j, 0] * r, ring[j, 1] * r, 0.0, 1.0)
+        t0, t1 = _slab(y0, dy, ring[j, 2] * r, ring[j, 3] * r, t0, t1)
+        diagonal = int(ring[j, 4])
+        if diagonal == 1:
+            t0, t1 = _below(y0 - x0, dy - dx, 0.0, t0, t1)
+        elif diagonal == 2:
+            t0, t1 = _below(x0 - y0, dx - dy, 0.0, t0, t1)
+        elif diagonal == 3:
+            t0, t1 = _below(-x0 - y0, -dx - dy, 0.0, t0, t1)
+        elif diagonal == 4:
+            t0, t1 = _below(x0 + y0, dx + dy, 0.0, t0, t1)
+        if t0 <= t1:
+            mask |= np.int64(1) << j
+    return mask
+
+
+@njit(cache=True)
+def rlpr_code_by_wall(
+    lines: np.ndarray, line_ids: np.ndarray, num_lines: int, split: bool,
+    box_half_size: float, near_depth: float,
+) -> np.int64:
+    """psi_r with tau' **by wall identity**: a what-if, not the paper's Eq. (1).
+
+    tau'(i) is set when the detected pieces of one wall (``line_ids[k]``, the wall or line of
+    collinear walls each row of ``lines`` comes from, ``rlpr.episodes.detected_line_ids``)
+    together meet both R(i+1) and R(i), not only when one single piece does. A hole at the
+    crossing point of a border then no longer clears the bit: the what-if removes the hole
+    flips of tau' and nothing else. The near bits tau(R9..R13) are the paper's, and every bit
+    :func:`rlpr_code` sets is set here too; with perfect lines (one piece per visible wall)
+    the two codes are equal. The plain twin is ``rlpr.reference.reference_rlpr_code_by_wall``.
+    """
+    n = min(num_lines, lines.shape[0], line_ids.shape[0])
+    code = np.int64(0)
+    ids = np.empty(n, np.int64)
+    masks = np.zeros(n, np.int64)
+    walls = 0
+    for i in range(n):
+        x0, y0, x1, y1 = lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3]
+        code |= segment_bits(x0, y0, x1, y1, split, box_half_size, near_depth)
+        j = 0
+        while j < walls and ids[j] != line_ids[i]:
+            j += 1
+        if j == walls:
+            ids[j] = line_ids[i]
+            walls += 1
+        masks[j] |= ring_regions(x0, y0, x1, y1, split, box_half_size)
+    pairs = _SPLIT_TAU_BITS if split else _EQ1_TAU_BITS
+    for j in range(walls):
+        for k in range(pairs):  # tau' bit k: ring regions k and k + 1
+            if (masks[j] >> k) & 1 and (masks[j] >> (k + 1)) & 1:
+                code |= np.int64(1) << k
+    return code

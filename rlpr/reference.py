@@ -2,7 +2,8 @@
 
 Two twins, each sharing as little as it can with what it checks:
 
-* :func:`reference_rlpr_code`, the slow twin of ``rlpr/kernels.py``: psi_r with shapely;
+* :func:`reference_rlpr_code`, the slow twin of ``rlpr/kernels.py``: psi_r with shapely (and
+  :func:`reference_rlpr_code_by_wall`, the twin of the what-if ``rlpr_code_by_wall``);
 * :func:`reference_learn` and :func:`reference_greedy` over a :class:`ReferenceTable`, the
   plain-Python twin of the compiled learner (:mod:`rlpr.episodes`).
 
@@ -41,7 +42,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString, MultiLineString, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from rlpr.episodes import ReprParams
 from rlpr.kernels import rlpr_code
@@ -64,23 +66,19 @@ def _as_segments(lines: np.ndarray | Iterable[Sequence[float]]) -> list[tuple[fl
     return [tuple(float(v) for v in row) for row in lines]
 
 
-def reference_rlpr_code(
-    lines: np.ndarray | Iterable[Sequence[float]],
-    variant: Variant = "eq1",
-    config: RegionConfig | None = None,
-) -> int:
-    """psi_r of the segments ``lines`` (rows ``(x0, y0, x1, y1)``, robot frame, all valid)."""
+def _psi_r_of_shapes(shapes: Sequence[BaseGeometry], segments: list[tuple[float, ...]],
+                     variant: Variant, config: RegionConfig | None) -> int:
+    """psi_r where each shape (a segment, or all pieces of one wall) counts as one line: tau(i)
+    if some shape intersects region i, tau'(i) if one shape intersects both R(i+1) and R(i)."""
     config = config or RegionConfig()
-    segments = _as_segments(lines)
     reach = max((abs(v) for seg in segments for v in seg), default=0.0)
     if reach >= config.outer_extent:  # the kernel's R1..R8 are unbounded
         config = config.model_copy(update={"outer_extent": 2.0 * reach + 1.0})
     polys = _region_polygons(variant, config)
     pairs = tau_prime_pairs(variant)
     code = 0
-    for x0, y0, x1, y1 in segments:
-        seg = LineString([(x0, y0), (x1, y1)])
-        touched = {name for name, poly in polys.items() if seg.intersects(poly)}
+    for shape in shapes:
+        touched = {name for name, poly in polys.items() if shape.intersects(poly)}
         for k, (outer, inner) in enumerate(pairs):
             if outer in touched and inner in touched:
                 code |= 1 << k
@@ -88,6 +86,34 @@ def reference_rlpr_code(
             if name in touched:
                 code |= 1 << (len(pairs) + j)
     return code
+
+
+def reference_rlpr_code(
+    lines: np.ndarray | Iterable[Sequence[float]],
+    variant: Variant = "eq1",
+    config: RegionConfig | None = None,
+) -> int:
+    """psi_r of the segments ``lines`` (rows ``(x0, y0, x1, y1)``, robot frame, all valid)."""
+    segments = _as_segments(lines)
+    shapes = [LineString([(x0, y0), (x1, y1)]) for x0, y0, x1, y1 in segments]
+    return _psi_r_of_shapes(shapes, segments, variant, config)
+
+
+def reference_rlpr_code_by_wall(
+    lines: np.ndarray | Iterable[Sequence[float]],
+    line_ids: Sequence[int] | np.ndarray,
+    variant: Variant = "eq1",
+    config: RegionConfig | None = None,
+) -> int:
+    """The what-if's psi_r (not the paper's; ``rlpr.regions.TauPrime`` ``"wall"``), literally:
+    tau(i): some segment intersects region i; tau'(i): the segments of one wall (equal
+    ``line_ids``), taken together, intersect both R(i+1) and R(i)."""
+    segments = _as_segments(lines)
+    walls: dict[int, list[LineString]] = {}
+    for wall, (x0, y0, x1, y1) in zip(line_ids, segments, strict=True):
+        walls.setdefault(int(wall), []).append(LineString([(x0, y0), (x1, y1)]))
+    shapes = [MultiLineString(pieces) for pieces in walls.values()]
+    return _psi_r_of_shapes(shapes, segments, variant, config)
 
 
 # --- the learner (the twin of rlpr/episodes.py) -----------------------------------------------

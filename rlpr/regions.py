@@ -47,6 +47,13 @@ if TYPE_CHECKING:
 
 Variant = Literal["eq1", "split"]
 VARIANTS: tuple[Variant, ...] = get_args(Variant)
+TauPrime = Literal["piece", "wall"]
+"""How tau' is computed. ``"piece"``: the paper's Eq. (1), one single detected piece meets
+both R(i+1) and R(i). ``"wall"``: [what-if, not the paper's] the pieces of one wall together
+meet both (``rlpr.kernels.rlpr_code_by_wall``): under hole noise a set tau' bit turns off
+exactly when a hole covers the crossing point of its border, and "wall" removes just these
+flips, to measure what they cost (``rlpr-lab reproduce eq5-cause``)."""
+TAU_PRIME_MODES: tuple[TauPrime, ...] = get_args(TauPrime)
 RegionKind = Literal["ring", "near"]
 
 Point = tuple[float, float]

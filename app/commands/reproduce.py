@@ -19,8 +19,8 @@ MAX_WORKERS = 4 * (os.cpu_count() or 1)
 """The most --workers processes: each job is one core's work, so more than a few per core
 only costs memory (a process per job, 346 for `all`, was accepted)."""
 
-CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office", "conf",
-           "transfer-init", "all", "calibration")
+CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office",
+           "eq5-cause", "conf", "transfer-init", "all", "calibration")
 
 
 def register(subparsers: Any) -> None:

@@ -37,6 +37,8 @@ def copy_trajectories(results: list[EvalResult], out: Path, folder: Path,
             picture = source / f"trajectories{suffix}"
             if picture.is_file():
                 tag = "perfect" if item.rho is None else f"rho{item.rho}"
+                if item.tau_prime != "piece":  # the what-if beside the paper's (eq5-cause)
+                    tag += f"-tau-by-{item.tau_prime}"
                 series = re.sub(r"[^A-Za-z0-9-]", "", item.series)  # a safe file name
                 stem = f"{name}-trajectories-{item.method}-{series}-{item.world}-{tag}"
                 target = folder / f"{stem}{suffix}"
@@ -61,12 +63,13 @@ def write_runs_csv(plan: Plan, seeds: list[int], out: Path, folder: Path) -> Pat
 
 
 def write_evals_csv(plan: Plan, results: list[EvalResult], folder: Path) -> Path:
-    """One row per evaluation: method, source, checkpoint, world, target rho, seed, metrics."""
+    """One row per evaluation: method, source, checkpoint, world, target rho, seed, metrics,
+    how tau' was computed ('piece' the paper's, 'wall' eq5-cause's what-if)."""
     rows: list[list[object]] = [
         [METHODS[item.method], item.series, r["checkpoint"], item.world,
          "" if item.rho is None else item.rho, r["seed"],
-         *(("" if r.get(c) is None else r[c]) for c in EVAL_COLUMNS), r["key"]]
+         *(("" if r.get(c) is None else r[c]) for c in EVAL_COLUMNS), item.tau_prime, r["key"]]
         for item, r in results]
     return write_csv(folder / f"{plan.name}-evals.csv",
                      ["method", "source", "checkpoint", "world", "target_rho", "seed",
-                      *EVAL_COLUMNS, "key"], rows)
+                      *EVAL_COLUMNS, "tau_prime", "key"], rows)

@@ -10,13 +10,16 @@ as such.
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Callable
 
 import numpy as np
 
 from repro.data import Stat
+from repro.diagnostics import hole_cover
 from repro.experiment_worlds import OFFICE_LIKE, SOURCE_WORLD, STRESS_WORLD
 from repro.experiments.conf import PAPER_CONF
+from repro.experiments.eq5_cause import LOSS_SAMPLES, TARGET_RHO, loss_text
 from repro.report.measured import SAMPLES, Diagnostics
 from rlpr.readings import Reading
 
@@ -74,7 +77,8 @@ def _line_noise(what: str, d: Diagnostics) -> Cause:
     return ("line noise flips psi_r",
             "Line noise changes the observation far more often than the paper expects "
             "(\"tau' delivers a wrong result only if the hole is exactly at one of the region "
-            f"boundaries\"). Under `{d.reading_name}`: {noise_model(d.reading)}. {where}: psi_r "
+            f"boundaries\").{_loss_sentence(d)} Under `{d.reading_name}`: "
+            f"{noise_model(d.reading)}. {where}: psi_r "
             f"equals the noise-free psi_r in {_pct(r['rho = 1'].same_psi_r)} of the "
             f"observations at rho = 1, {_pct(r['rho = 10'].same_psi_r)} at rho = 10 and "
             f"{_pct(r['rho = 20'].same_psi_r)} at rho = 20 (tau' bits flip in "
@@ -82,6 +86,24 @@ def _line_noise(what: str, d: Diagnostics) -> Cause:
             f"with 5 cm (it narrows a 20 cm hole to 10 cm but closes none) and "
             f"{_pct(r['rho = 20 + 10 cm'].same_psi_r)} with 10 cm (every hole closes; the "
             "relocated end points remain)." + growth)
+
+
+def _cover_text(d: Diagnostics, rho: int) -> str:
+    """``22 %``: the share of wall the reading's holes cover at ``rho``, or "" if no formula."""
+    cover = hole_cover(d.reading.sim(rho=rho))
+    return "" if cover is None else _pct(cover)
+
+
+def _loss_sentence(d: Diagnostics) -> str:
+    """The paper's mechanism at the frequency measured here (eq5-cause's Monte Carlo)."""
+    at10 = d.tau_prime_losses.get(10)
+    if not at10:
+        return ""
+    cover = _cover_text(d, 10)
+    formula = f" (the share of wall the holes cover: {cover})" if cover else ""
+    return (" A set tau' bit does turn off exactly when a hole covers the point where its one "
+            "piece crosses the border, but that is not rare: at rho = 10 holes turn off "
+            f"{loss_text(at10)} of the set tau' bits{formula}.")
 
 
 def _out_of_order(stats: dict[str, Stat]) -> list[tuple[str, str]]:
@@ -165,7 +187,14 @@ def _fig8(what: str, d: Diagnostics) -> Cause:
         return ("no room for a trend", "The ad-hoc policies collide in "
                 f"{_pct(d.adhoc_first)} of their runs in the office-like targets already at "
                 "the first checkpoint, which leaves no room to get worse.")
-    if "Conf(pi')" in what or not d.unseen:
+    if "Conf(pi')" in what:
+        return NOT_ANALYSED
+    noisy = re.search(r"target rho = (\d+)", what)
+    if noisy and int(noisy.group(1)) in d.tau_prime_losses:  # rho = 10, 20: not rho = 1
+        holes = _holes_turn_tau_prime_off(d)
+        if holes is not None:
+            return holes
+    if not d.unseen:
         return NOT_ANALYSED
     worst = max(v for w in OFFICE_LIKE for v in d.unseen.get(w, {}).values())
     name = "unseen psi_r in the targets" if worst > 0.05 else "collisions with data everywhere"
@@ -175,6 +204,44 @@ def _fig8(what: str, d: Diagnostics) -> Cause:
             f"final source, under `{d.reading_name}`), the share of observations without data "
             f"is {_unseen_text(d, OFFICE_LIKE)}; and in the stress world "
             f"{_unseen_text(d, (STRESS_WORLD,))}." + _in_source_text(d) + _escape_text(d))
+
+
+def _by_wall_text(d: Diagnostics) -> str:
+    """eq5-cause's what-if in words, or a note that it is not in the folder."""
+    if not d.by_wall:
+        return (" (eq5-cause, which runs the same policies with tau' by wall identity, is not "
+                "in this folder.)")
+    shown = "; ".join(f"{world} {rates['piece'].pct()} -> {rates['wall'].pct()}"
+                      for world, rates in d.by_wall.items() if world)
+    return (f" With only this flip removed (eq5-cause: the same final Eq. (5) policies at "
+            f"target rho = {TARGET_RHO}, tau' computed by wall identity, set when the pieces of "
+            "one wall meet both regions; a what-if, not the paper's) the collisions fall from "
+            f"tau' as in the paper to tau' by wall: {shown}.")
+
+
+def _holes_turn_tau_prime_off(d: Diagnostics) -> Cause | None:
+    """The cause of the Eq. (5) collisions under target noise, if measured to hold: holes turn
+    set tau' bits off often (>= 5 %), and, where eq5-cause ran, tau' by wall collides less."""
+    at10, at20 = d.tau_prime_losses.get(10), d.tau_prime_losses.get(20)
+    if not at10 or np.mean([x.off_by_piece for x in at10]) < 0.05:
+        return None
+    every = d.by_wall.get("")
+    if every and not every["wall"].mean < every["piece"].mean:
+        return None
+    cover10, cover20 = _cover_text(d, 10), _cover_text(d, 20)
+    sim = d.reading.sim(rho=10)
+    formula = (f" ((rho + 1) / 2 x {sim.hole_width:g} m / {sim.hole_unit_length:g} m = "
+               f"{cover10} at rho = 10, {cover20} at rho = 20)") if cover10 else ""
+    again = "" if not at20 else f" and {loss_text(at20)} at rho = 20"
+    return ("holes turn tau' off", "tau'(R_i) is set when one detected piece crosses the border "
+            "between R(i+1) and R(i) (Eq. (1)). Under hole noise a set bit turns off exactly when "
+            f"a hole covers that crossing point: as often as holes cover wall{formula}, whatever "
+            f"the region layout. Measured at {LOSS_SAMPLES} random poses per "
+            f"world under `{d.reading_name}` (split regions, bits set with perfect lines): holes "
+            f"turn off {loss_text(at10)} of them at rho = 10{again}; by wall identity "
+            f"{loss_text(at10, 'wall')} at rho = 10. An Eq. (5) policy sees psi_r alone, so a "
+            "lost bit makes the observation that of a place where no wall crosses that border."
+            + _by_wall_text(d))
 
 
 def _eq5_office(what: str, d: Diagnostics) -> Cause:

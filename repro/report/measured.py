@@ -1,9 +1,10 @@
 """The measurements behind REPORT.md's causes, made when the report is made, under the report's
-first reading: how often line noise changes psi_r (``repro/diagnostics.py``), how many
+first reading: how often line noise changes psi_r and how many of the set tau' bits holes turn
+off (``repro/diagnostics.py``, eq5-cause's Monte Carlo), how many
 observations in each target world have a psi_r for which fig8's transferred source has no
 data, and the numbers of the finished experiments the causes compare (table growth, collisions
-in the training world and with escape actions, ...). Every field is None or empty when the
-experiment it comes from is not in the folder."""
+in the training world, with escape actions and with tau' by wall identity, ...). Every field
+is None or empty when the experiment it comes from is not in the folder."""
 
 from __future__ import annotations
 
@@ -15,8 +16,9 @@ import numpy as np
 
 from repro.claims import by_checkpoint, in_worlds
 from repro.data import Stat, eval_results, final, is_complete, series_runs
-from repro.diagnostics import Reliability, psi_r_reliability, random_codes
+from repro.diagnostics import Reliability, TauPrimeLoss, psi_r_reliability, random_codes
 from repro.experiment_worlds import OFFICE_LIKE, SOURCE_WORLD, TARGETS
+from repro.experiments import eq5_cause
 from repro.plans import Plan, Scale, series_key
 from repro.registry import plans
 from repro.sweep import job_dir
@@ -36,6 +38,10 @@ class Diagnostics:
     reading_name: str
     reading: Reading
     reliability: dict[str, Reliability]  # in office: "rho = 10", "rho = 20 + 5 cm", ...
+    # rho -> per world (office, the office-like targets): the set tau' bits holes turn off
+    tau_prime_losses: dict[int, list[TauPrimeLoss]] = field(default_factory=dict)
+    # eq5-cause: world ("" for all office-like targets) -> tau' mode -> collision rate
+    by_wall: dict[str, dict[str, Stat]] = field(default_factory=dict)
     # world -> target noise -> share of random observations without data in the Eq. (5)
     # transfer of fig8's tabular source (the first seed's final policy)
     unseen: dict[str, dict[str, float]] = field(default_factory=dict)
@@ -73,11 +79,12 @@ def measure(out: Path, scale: Scale, seeds: list[int], reading: str) -> Diagnost
                    for label, rho, prolong in FLIPS}
     every = {name: plan for name, plan in plans(scale, reading).items()
              if is_complete(plan, scale, seeds, out)}
-    found: dict[str, Any] = {}
+    found: dict[str, Any] = {"tau_prime_losses": eq5_cause.losses(reading)}
     if "fig8" in every and seeds:
         found["unseen"] = _unseen(_policy(out, every["fig8"], seeds[0]), values)
     for name, helper in (("fig5", _fig5), ("fig6", _fig6), ("fig7", _fig7), ("fig8", _fig8),
-                         ("fig8-escape", _escape), ("eq5-office", _office), ("conf", _conf)):
+                         ("fig8-escape", _escape), ("eq5-office", _office),
+                         ("eq5-cause", _cause), ("conf", _conf)):
         if name in every:
             found.update(helper(every[name], scale, seeds, out))
     return Diagnostics(reading, values, reliability, **found)
@@ -148,6 +155,12 @@ def _escape(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
 def _office(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
     means = _perfect_means(eval_results(plan, scale, seeds, out), (SOURCE_WORLD,))
     return {"in_source_world": means.get(SOURCE_WORLD)}
+
+
+def _cause(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
+    results = eval_results(plan, scale, seeds, out)
+    return {"by_wall": {world or "": dict(eq5_cause.rates(results, world))
+                        for world in (*OFFICE_LIKE, None)}}
 
 
 def _conf(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:

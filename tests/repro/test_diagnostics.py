@@ -1,6 +1,9 @@
-"""psi_r reliability: the noise-free sensor agrees with itself, and more holes mean more flips."""
+"""psi_r reliability: the noise-free sensor agrees with itself, more holes mean more flips, and
+holes turn set tau' bits off as often as they cover wall."""
 
 from __future__ import annotations
+
+import pytest
 
 from repro.diagnostics import psi_r_reliability
 from sim.config import SimConfig
@@ -44,3 +47,23 @@ def test_the_compiled_sampler_makes_the_simulators_poses_and_observations() -> N
             assert rlpr_code(simulator.buffers.lines, simulator.num_lines, True,
                              simulator.config.robot_radius, 0.4) == code
     assert len(set(codes.tolist())) > 5 and (codes != noisy_codes).any()
+
+
+def test_holes_turn_off_the_share_of_wall_they_cover() -> None:
+    """Issue 30: a set tau' bit (one piece across a border) turns off exactly when a hole
+    covers the crossing point, so as often as holes cover wall, (rho + 1) / 2 x 0.2 m / 5 m,
+    whatever the region layout; tau' by wall identity (the what-if) keeps almost every one."""
+    from repro.diagnostics import hole_cover, tau_prime_losses
+
+    assert hole_cover(SimConfig()) is None
+    assert hole_cover(SimConfig(rho=10)) == pytest.approx(0.22)
+    assert hole_cover(SimConfig(rho=20)) == pytest.approx(0.42)
+    assert hole_cover(SimConfig(rho=10, hole_count="per-line")) is None
+    for world, rho in (("office", 10), ("loop", 20)):
+        found = tau_prime_losses(load_world(world), SimConfig(rho=rho), samples=800)
+        assert (found.world, found.rho, found.samples) == (world, rho, 800)
+        assert found.set_bits > 2000
+        assert found.off_by_piece == pytest.approx(hole_cover(SimConfig(rho=rho)), abs=0.03)
+        assert found.off_by_wall < 0.03
+    with pytest.raises(ValueError, match="expected a noisy config"):
+        tau_prime_losses(load_world("office"), SimConfig(), samples=10)

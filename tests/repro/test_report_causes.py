@@ -8,9 +8,9 @@ import dataclasses
 import numpy as np
 
 from repro.data import Stat
-from repro.diagnostics import Reliability
+from repro.diagnostics import Reliability, TauPrimeLoss
 from repro.report import causes, measured
-from rlpr.readings import FIRST_GUESS
+from rlpr.readings import FIRST_GUESS, get_reading
 from sim.config import SimConfig
 
 
@@ -115,3 +115,41 @@ def test_no_data_share_is_zero_when_every_code_has_data() -> None:
     nothing = np.zeros((1 << 13, 3), bool)
     assert measured.no_data_share(nothing, "office", SimConfig(), split=True, near_depth=0.5,
                                   samples=50) == 1.0
+
+
+def _losses(share: float) -> dict[int, list[TauPrimeLoss]]:
+    return {rho: [TauPrimeLoss(world, rho, 100, 500, share * (rho + 1) / 11, 0.01)
+                  for world in ("office", "loop", "wing", "annex")] for rho in (10, 20)}
+
+
+def test_target_noise_cause_is_holes_over_the_crossing_point() -> None:
+    """Issue 30: fig8's collisions at target rho = 10 and 20 are explained by the holes that
+    turn set tau' bits off (the formula, the Monte Carlo, eq5-cause's what-if), not by the
+    region layout; rho = 1 and perfect lines keep their own cause."""
+    what = "Eq. (5) wander collisions in loop, target rho = 10, worst checkpoint"
+    by_wall = {"loop": {"piece": Stat.of([0.56]), "wall": Stat.of([0.09])},
+               "": {"piece": Stat.of([0.55, 0.6]), "wall": Stat.of([0.05, 0.1])}}
+    calibrated = get_reading("calibrated")
+    d = _diagnostics(reading_name="calibrated", reading=calibrated, tau_prime_losses=_losses(0.22),
+                     by_wall=by_wall)
+    name, text = causes.cause("fig8", what, d)
+    assert name == "holes turn tau' off"
+    assert "(rho + 1) / 2 x 0.2 m / 5 m = 22% at rho = 10, 42% at rho = 20" in text
+    assert "Measured at 4000 random poses per world under `calibrated`" in text
+    assert "office 22.0%, loop 22.0%" in text and "loop 42.0%" in text
+    assert "by wall identity office 1.0%" in text
+    assert "loop 56.0% -> 9.0%" in text and "not the paper's" in text
+    assert "layout" not in text.replace("whatever the region layout", "")
+    assert causes.cause("fig8", what.replace("10", "20"), d)[0] == "holes turn tau' off"
+    for other in ("target rho = 1, worst", "target perfect lines, worst"):
+        assert causes.cause("fig8", f"Eq. (5) wander collisions in loop, {other}", d)[0] != name
+    alone = dataclasses.replace(d, by_wall={})
+    assert "eq5-cause, which runs the same policies" in causes.cause("fig8", what, alone)[1]
+    # a condition that fails gives no such cause: rare losses, or a what-if that does not help
+    assert causes.cause("fig8", what, dataclasses.replace(d, tau_prime_losses=_losses(0.02))
+                        )[0] != name
+    worse = {"": {"piece": Stat.of([0.5]), "wall": Stat.of([0.6])}}
+    assert causes.cause("fig8", what, dataclasses.replace(d, by_wall=worse))[0] != name
+    # the line-noise cause names the same mechanism at its measured frequency
+    text = causes.cause("fig5", "test success after 40,000 episodes, rho = 20", d)[1]
+    assert "exactly when a hole covers the point" in text and "(the share of wall" in text

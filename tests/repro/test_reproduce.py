@@ -13,7 +13,7 @@ from app.cli import main
 from repro import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
 from repro.configs import checkpoint_episodes
 from repro.data import Stat, smooth
-from repro.experiment_worlds import TARGETS
+from repro.experiment_worlds import OFFICE_LIKE, TARGETS
 from repro.sweep import job_key
 from rlpr.readings import DEFAULT_READING, get_reading
 
@@ -61,9 +61,29 @@ def test_runs_are_shared_between_experiments() -> None:
 def evals_per_seed(scale: Scale) -> int:
     """fig8: 3 methods x 4 worlds x checkpoints x 4 target noises; fig7: 2 runs x 4 worlds, of
     which the perfect-lines run's are fig8's ad-hoc ones at the last checkpoint; fig8-escape:
-    4 worlds x checkpoints x 4 noises; eq5-office: 4 noises in office."""
+    4 worlds x checkpoints x 4 noises; eq5-office: 4 noises in office; eq5-cause: tau' by wall
+    in the 3 office-like targets (its evaluations with the paper's tau' are fig8's)."""
     worlds = len(TARGETS)
-    return 3 * worlds * scale.checkpoints * 4 + worlds + worlds * scale.checkpoints * 4 + 4
+    return (3 * worlds * scale.checkpoints * 4 + worlds + worlds * scale.checkpoints * 4 + 4
+            + len(OFFICE_LIKE))
+
+
+def test_eq5_cause_shares_fig8s_runs_and_adds_only_the_what_if() -> None:
+    """eq5-cause's evaluations with the paper's tau' are fig8's own jobs (same keys, so a
+    folder with fig8 finished runs only the what-if), and the what-if is in its key."""
+    every = plans(FULL)
+    assert _key("eq5-cause", "tabular") == _key("fig8", "tabular")
+    fig8 = {j.key for j in jobs_for([every["fig8"]], FULL, [0, 1])}
+    cause = [j for j in jobs_for([every["eq5-cause"]], FULL, [0, 1]) if j.kind == "eval"]
+    paper = [j for j in cause if "tau_prime" not in j.config]
+    what_if = [j for j in cause if j.config.get("tau_prime") == "wall"]
+    assert len(paper) == len(what_if) == 2 * len(OFFICE_LIKE) == len(cause) // 2
+    assert {j.key for j in paper} <= fig8 and not {j.key for j in what_if} & fig8
+    assert {j.config["rho"] for j in cause} == {10}
+    assert all(j.config["checkpoint"] == FULL.episodes for j in cause)
+    # the what-if's runs mostly survive: the cost model gives them perfect-lines lengths
+    assert min(j.cost for j in what_if) > max(j.cost for j in paper if not
+                                               j.config["trajectories"])
 
 
 def test_every_transfer_experiment_evaluates_in_every_target() -> None:
@@ -126,7 +146,8 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert "Cause: *not measured*" not in report
     assert "Quick scale" in report and "not comparable" in report
     for stem in ("fig5/fig5-curves", "fig5-prolong/fig5-prolong-curves", "fig6/fig6-curves",
-                 "fig7/fig7-metrics", "fig8/fig8-collisions", "conf/conf",
+                 "fig7/fig7-metrics", "fig8/fig8-collisions", "eq5-cause/eq5-cause-collisions",
+                 "conf/conf",
                  "transfer-init/transfer-init-curves"):
         for suffix in (".png", ".svg"):
             path = out / DEFAULT_READING / f"{stem}{suffix}"
@@ -135,6 +156,10 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert len(list(out.glob(f"{DEFAULT_READING}/fig8/fig8-trajectories-*.png"))) == 4
     assert len(list(out.glob(f"{DEFAULT_READING}/eq5-office/eq5-office-trajectories-*.png"))) == 1
     assert len(list(out.glob(f"{DEFAULT_READING}/fig8-escape/fig8-escape-trajectories-*.png"))) == 2
+    # loop at target rho = 10, tau' as in the paper (fig8's picture) and by wall (the what-if)
+    assert {p.name for p in out.glob(f"{DEFAULT_READING}/eq5-cause/*-trajectories-*.png")} == {
+        "eq5-cause-trajectories-vote-tabular-loop-rho10.png",
+        "eq5-cause-trajectories-vote-tabular-loop-rho10-tau-by-wall.png"}
     runs = sorted((out / "runs").iterdir())
     assert len(runs) == 18
     for run in runs:
@@ -191,8 +216,8 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    # 18 training runs and 328 evaluations per seed
-    assert last.startswith("1730 of 1730 job(s) to run; estimated")
+    # 18 training runs and 331 evaluations per seed
+    assert last.startswith("1745 of 1745 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     # the committed run of this command (docs/results) took 9,671 core-seconds of training
     # and about 496 of evaluation: 85 minutes on 2 workers (it had estimated 30)
@@ -212,8 +237,10 @@ def test_the_cost_model_fits_the_committed_runs(reading: str) -> None:
 
     measured, estimated = {}, {}
     for name in REGISTRY:
-        rows = (ROOT / "docs" / "results" / reading / name / f"{name}-runs.csv").read_text()
-        for row in csv.DictReader(rows.splitlines()):
+        path = ROOT / "docs" / "results" / reading / name / f"{name}-runs.csv"
+        if not path.is_file():  # an experiment added since (eq5-cause): its runs are others'
+            continue
+        for row in csv.DictReader(path.read_text().splitlines()):
             measured[row["key"]] = float(row["seconds"])
     for job in jobs_for(list(plans(FULL, reading).values()), FULL, list(range(5))):
         if job.kind == "train":
