@@ -9,6 +9,7 @@ import httpx
 import pytest
 from playwright.sync_api import BrowserContext, FrameLocator, Locator, Page, expect
 
+from app.web.panel.controls import TAU_BY_WALL
 from app.web.server.in_thread import LiveApp
 from app.web.session.session import Session
 from app.web.teaching.demos import DEMOS, Demo
@@ -148,6 +149,11 @@ def check_step(module_live: LiveApp, viewer: FrameLocator, session: Session, les
                  what=f"world {step.scene.world}")
     if step.question is None:
         expect(viewer.get_by_text("Question:", exact=True)).to_have_count(0)
+    if step.scene.tau_prime is not None:  # the what-if switch says what tau' the scene uses
+        wait_for(lambda: state(module_live, session)["tau_prime"] == step.scene.tau_prime,
+                 what=f"tau' {step.scene.tau_prime}")
+        box = expect(in_row(viewer, TAU_BY_WALL).locator("input"))
+        box.to_be_checked() if step.scene.tau_prime == "wall" else box.not_to_be_checked()
     if step.expect.empty:
         return
     view = module_live.context.hub.view(session.id)

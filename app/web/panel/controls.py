@@ -26,6 +26,7 @@ from app.web.session.inbox import (
     SetLearning,
     SetReading,
     SetSpeed,
+    SetTauPrime,
     SetVariant,
     SetWorld,
     Step,
@@ -36,6 +37,7 @@ from rlpr.readings import READINGS, Reading, get_reading
 from rlpr.regions import VARIANTS
 from sim.config import SimConfig
 
+TAU_BY_WALL = "tau' by wall (what-if, not the paper's)"
 MAX_SLIDER_SPEED = 200
 """The speed slider's range is 1 .. this many steps/s (its number box shows steps/s);
 "As fast as possible" goes beyond."""
@@ -171,6 +173,13 @@ class ControlPanel:
             self.sigma = gui.add_slider(
                 "sigma", min=0.0, max=1.0, step=0.05, initial_value=sim.sigma,
                 hint="Landmark reliability: a scan is correct with probability sigma")
+            self.tau_by_wall = gui.add_checkbox(
+                TAU_BY_WALL, state.tau_prime == "wall",
+                hint="What-if, NOT the paper's Eq. (1): tau' set when the pieces of one wall "
+                "meet both regions, so a hole over the border no longer turns it off "
+                "(rlpr-lab reproduce eq5-cause). Off: the paper's, one piece across the border")
+        self.tau_by_wall.on_update(by_person(
+            lambda: self._send(SetTauPrime("wall" if self.tau_by_wall.value else "piece"))))
         self.reading.on_update(by_person(self._on_reading))
         self.perfect.on_update(by_person(self._on_noise))
         self.rho.on_update(by_person(self._on_rho))
@@ -272,6 +281,8 @@ class ControlPanel:
         self._follow("variant", state.variant, lambda v: set_value(self.variant, v))
         self._follow("world", state.world, self._show_world)
         self._follow("grlpr", state.learn.grlpr, self._show_grlpr)
+        self._follow("tau_prime", state.tau_prime,
+                     lambda v: set_value(self.tau_by_wall, v == "wall"))
 
     def offer_worlds(self, names: list[str]) -> None:
         """The worlds there are now, saved or deleted since (keeps the selection)."""

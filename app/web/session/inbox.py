@@ -14,7 +14,7 @@ from typing import Any
 from app.web.session.world_view import WorldView
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import QTable
-from rlpr.regions import Variant
+from rlpr.regions import TauPrime, Variant
 from sim.config import SimConfig
 
 
@@ -154,6 +154,15 @@ class FreezeNoise:
 
 
 @dataclass(frozen=True)
+class SetTauPrime:
+    """How tau' is computed from now on: "piece" (the paper's Eq. (1)) or "wall" (a what-if,
+    not the paper's: ``rlpr.kernels.rlpr_code_by_wall``). The session keeps it for the
+    learners that follow, as it keeps the noise."""
+
+    mode: TauPrime
+
+
+@dataclass(frozen=True)
 class Call:
     """Run ``fn(learner)`` in the session thread (a consistent look at the learner); the
     command's future still gets the state, ``result`` gets what ``fn`` returned."""
@@ -165,5 +174,5 @@ class Call:
 Command = (
     Play | Pause | Step | Reset | SetSpeed | SetConfig | SetLearnConfig | SetReading
     | SetLearning | SetVariant | SetWorld | AdoptPolicy | SetView | Place | Turn | Drive
-    | FreezeNoise | Call
+    | FreezeNoise | SetTauPrime | Call
 )

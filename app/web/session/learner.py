@@ -14,7 +14,7 @@ import numpy as np
 from app.web.session.exploring_agent import ExploringAgent
 from app.web.session.live_agent import Burst, StepInfo
 from app.web.session.world_view import WorldView
-from rlpr.kernels import rlpr_code
+from rlpr.episodes import observed_code
 from rlpr.qlambda import LearnConfig
 from rlpr.qtable import EMPTY, QTable, find
 from rlpr.readings import DEFAULT_READING, get_reading
@@ -169,9 +169,8 @@ class Learner:
 
     def current_rlpr(self) -> int:
         """psi_r of the lines the robot detects now."""
-        sim, rp = self.agent.sim, self.agent.repr
-        return int(rlpr_code(sim.buffers.lines, sim.num_lines, rp.split, rp.box_half_size,
-                             rp.near_depth))
+        sim = self.agent.sim
+        return observed_code(sim.buffers, sim.params, self.agent.repr, sim.num_lines)
 
     def current_q(self) -> tuple[np.ndarray, np.ndarray]:
         """(fine, coarse) Q of the observation the next action is chosen in; after an

@@ -18,8 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from rlpr.episodes import ReprParams
-from rlpr.kernels import rlpr_code
+from rlpr.episodes import ReprParams, observed_code
 from rlpr.qlambda import (
     LearnConfig,
     LearnParams,
@@ -33,7 +32,7 @@ from rlpr.qlambda import (
     q_values,
 )
 from rlpr.qtable import EMPTY, QTable, ensure_room, find, find_or_insert, new_table
-from rlpr.regions import DEFAULT_NEAR_DEPTH, Variant, num_bits
+from rlpr.regions import DEFAULT_NEAR_DEPTH, TauPrime, Variant, num_bits
 from sim.arrays import WorldArrays
 from sim.config import COLLISION, GOAL, RUNNING, TIMEOUT, SimConfig, SimParams
 from sim.kernels.sensing import SensorBuffers, advance_and_observe
@@ -128,8 +127,7 @@ def _run_steps(n: int, world: WorldArrays, params: SimParams, rp: ReprParams,
         terminal = status in (GOAL, COLLISION)
         next_row, next_code, next_action = EMPTY, 0, 0
         if not terminal:
-            next_code = int(rlpr_code(buf.lines, st[_LINES], rp.split, rp.box_half_size,
-                                      rp.near_depth))
+            next_code = observed_code(buf, params, rp, st[_LINES])
             for k in range(num_rays):
                 key[k] = buf.landmarks[k]
             key[num_rays] = next_code
@@ -182,11 +180,24 @@ class LiveAgent:
             raise ValueError("changing the number of actions needs a new learner")
         self.sim.set_config(sim)
 
+    @property
+    def tau_prime(self) -> TauPrime:
+        """How psi_r's tau' bits are computed: "piece" (the paper's Eq. (1)) or "wall" (the
+        what-if of ``rlpr.kernels.rlpr_code_by_wall``, not the paper's)."""
+        return "wall" if self.repr.tau_by_wall else "piece"
+
+    def set_tau_prime(self, mode: TauPrime) -> None:
+        """Compute tau' the ``mode`` way from now on; the current observation too (its row
+        and Q), so the screen shows it at once."""
+        self.repr = self.repr._replace(tau_by_wall=mode == "wall")
+        if self._episode_open:
+            self._code = self._observe_key()
+            self._row = self._row_of_key()
+
     # --- observation ----------------------------------------------------------------------
     def _observe_key(self) -> int:
         b = self.sim.buffers
-        code = int(rlpr_code(b.lines, self.sim.num_lines, self.repr.split,
-                             self.repr.box_half_size, self.repr.near_depth))
+        code = observed_code(b, self.sim.params, self.repr, self.sim.num_lines)
         self._key[:-1] = b.landmarks
         self._key[-1] = code
         return code

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rlpr.kernels import rlpr_code
+from rlpr.episodes import observed_code
 from rlpr.qlambda import q_values
 from rlpr.qtable import find
 from sim.simulator import Simulator
@@ -63,8 +63,7 @@ def compute_q_map(learner: Learner, heading: float, cell: float = DEFAULT_CELL) 
         if probe.clearance() <= config.robot_radius:
             continue
         b = probe.buffers
-        code = int(rlpr_code(b.lines, probe.num_lines, rp.split, rp.box_half_size,
-                             rp.near_depth))
+        code = observed_code(b, probe.params, rp, probe.num_lines)
         key[:-1] = b.landmarks
         key[-1] = code
         q_values(table, int(find(table, key)), code, grlpr, q)

@@ -29,6 +29,7 @@ from app.web.session.inbox import (
     SetLearning,
     SetReading,
     SetSpeed,
+    SetTauPrime,
     SetVariant,
     SetView,
     SetWorld,
@@ -113,6 +114,8 @@ class SessionCommands:
                                       self._learner.label)
             case AdoptPolicy():
                 self._adopt(command)
+            case SetTauPrime(mode=mode):
+                agent.set_tau_prime(mode)
             case Place() | Turn() | Drive() | FreezeNoise():
                 self._by_hand(command)
 
@@ -147,6 +150,7 @@ class SessionCommands:
                                        seed=self._seed, table=table, label=label, reading=name)
         agent = self._learner.agent
         agent.learning = old.learning if learning is None else learning
+        agent.set_tau_prime(old.tau_prime)  # the what-if is the session's, like the noise
         # the episodes are the table's: a learner that keeps its table (another world) goes on
         # counting, a new or adopted one starts at 1, as its tallies and live curve do
         agent.episode = old.episode if table is old.table else 0

@@ -59,6 +59,7 @@ class SessionState(BaseModel):
     reading: str  # the named reading (rlpr.readings) sim, learn and near_depth follow
     reading_note: str  # why the reading last changed ("" while it never did)
     near_depth: float  # depth of psi_r's near regions R9..R13, m (the reading's)
+    tau_prime: str = "piece"  # "wall": the what-if's tau' by wall identity (not the paper's)
     sim: SimConfig
     learn: LearnConfig
 
@@ -141,6 +142,7 @@ class SessionSnapshots:
             reading=learner.reading,
             reading_note=self._reading_note,
             near_depth=learner.near_depth,
+            tau_prime=agent.tau_prime,
             sim=agent.sim.config,
             learn=agent.learn,
         )

@@ -66,6 +66,9 @@ class Setup(BaseModel):
         None, description="the bit 'Explain bit' shows (its regions outlined, the pieces "
         "that set it), or 'off'")
     freeze_noise: bool | None = None
+    tau_prime: Literal["piece", "wall"] | None = Field(
+        None, description="tau' as in the paper's Eq. (1) ('piece'), or by wall identity "
+        "('wall': a what-if, not the paper's; rlpr-lab reproduce eq5-cause)")
     hand_learning: bool | None = Field(None, description="'Learn from my steps': the "
                                        "person's own steps update Q")
     companion: str | None = Field(None, description="a second robot driven by this shipped "

@@ -24,7 +24,7 @@ from app.web.panel.controls import ControlPanel
 from app.web.panel.view import SessionView
 from app.web.session.livecurve import LiveCurve
 from app.web.session.session_state import SessionState
-from app.web.session.setup import NEW_LEARNER, Views
+from app.web.session.setup import NEW_LEARNER, Setup, Views
 from app.web.session.world_view import WorldView
 from app.web.teaching.companion import Companion
 from app.web.teaching.demos import DEMOS, Demo, quoted
@@ -116,8 +116,8 @@ class TeachingPanel:
             return
         self._stop_lesson()
         self.demo_text.content = f"**{demo.label}** · {demo.text} {quoted(demo)}".strip()
-        self._apply(lambda: self.stage.apply(demo.setup, f"demo: {demo.label}"),
-                    self.demo_text)
+        setup = _paper_unless_named(demo.setup)
+        self._apply(lambda: self.stage.apply(setup, f"demo: {demo.label}"), self.demo_text)
 
     def start_demo(self, slug: str) -> None:
         """Start demo ``slug`` as its button would (tests, the REST API)."""
@@ -191,6 +191,8 @@ class TeachingPanel:
         scene = running.step.scene
         if scene.explain_bit is None:  # a step shows only the bit it names
             scene = scene.model_copy(update={"explain_bit": "off"})
+        if running.index == 0:
+            scene = _paper_unless_named(scene)
         self._clear_question()
         index = running.index
 
@@ -279,6 +281,12 @@ class TeachingPanel:
         self.recording.remove()
         self._demos_folder.remove()
         self._lessons_folder.remove()
+
+
+def _paper_unless_named(setup: Setup) -> Setup:
+    """A demo, and a lesson's first step, start from the paper's tau' unless they name the
+    what-if: a switch left on in an earlier lesson must not change what they show."""
+    return setup if setup.tau_prime else setup.model_copy(update={"tau_prime": "piece"})
 
 
 def _by_person(event: object) -> bool:

@@ -135,6 +135,8 @@ def _describe(target: SceneLink) -> str:
         rho = "perfect lines" if setup.noise.rho is None else f"rho = {setup.noise.rho}"
         parts.append(f"{rho}, prolongation {setup.noise.prolongation:g} m, "
                      f"sigma {setup.noise.sigma:g}")
+    if setup.tau_prime == "wall":
+        parts.append("tau' by wall (a what-if, not the paper's)")
     if setup.policy:
         parts.append("a new learner" if setup.policy == NEW_LEARNER else
                      f"policy {setup.policy}")

@@ -11,6 +11,7 @@ world    a world of the server (shipped, or the data folder's)
 reading  a named reading (rlpr.readings); a new learner starts under it
 rho      holes per 5 m, 0..40, or ``none`` (perfect lines); with ``prolong`` (m) and
          ``sigma`` (0..1): the noise, all three set together
+tau      ``wall``: tau' by wall identity, a what-if, not the paper's; ``piece``: the paper's
 policy   ``new`` (an empty learner: ``variant`` eq1 / split, ``grlpr`` 0 / 1) or a
          shipped demo policy
 learning 1: learn mode, 0: greedy test mode
@@ -41,7 +42,7 @@ from pydantic import ValidationError
 from app.web.session.session_state import SessionState
 from app.web.session.setup import NEW_LEARNER, Noise, Setup, Views
 
-KEYS = ("world", "reading", "rho", "prolong", "sigma", "policy", "variant", "grlpr",
+KEYS = ("world", "reading", "rho", "prolong", "sigma", "tau", "policy", "variant", "grlpr",
         "learning", "pose", "views", "qheading", "bit", "lesson", "step")
 VIEW_NAMES = {"regions": "regions", "labels": "labels", "qmap": "q_map", "traces": "traces"}
 MAX_LINK = 2000
@@ -94,6 +95,8 @@ def make_link(state: SessionState, shown: Shown, worlds: Iterable[str]
     query["rho"] = "none" if sim.rho is None else str(sim.rho)
     query["prolong"] = _number(sim.prolongation)
     query["sigma"] = _number(sim.sigma)
+    if state.tau_prime != "piece":  # the paper's is what a fresh tab has
+        query["tau"] = state.tau_prime
     if shown.policy == NEW_LEARNER:
         query |= {"policy": NEW_LEARNER, "variant": state.variant,
                   "grlpr": str(int(state.learn.grlpr))}
@@ -158,7 +161,8 @@ def read_link(link: str, *, worlds: Iterable[str], policies: Iterable[str],
         setup = Setup.model_validate({k: v for k, v in fields.items()
                                       if k in Setup.model_fields})
     except ValidationError as error:  # named by the link's keys, not the setup's fields
-        keys = {"explain_bit": "bit", "prolongation": "prolong", "q_map_heading": "qheading"}
+        keys = {"explain_bit": "bit", "prolongation": "prolong", "q_map_heading": "qheading",
+                "tau_prime": "tau"}
         raise LinkError([f"{keys.get(str(e['loc'][0]), e['loc'][0])}: "
                          f"{str(e['msg']).removeprefix('Value error, ')}"
                          for e in error.errors()]) from None
@@ -223,6 +227,8 @@ def _values(given: dict[str, str], problems: list[str], fields: dict[str, object
             fields[key] = _flag(key, given[key], problems)
     if "variant" in given:
         fields["variant"] = given["variant"]
+    if "tau" in given:
+        fields["tau_prime"] = given["tau"]
     if "pose" in given:
         parts = given["pose"].split(",")
         values = [_float("pose", part, problems) for part in parts] if len(parts) == 3 else []

@@ -29,6 +29,7 @@ from app.web.session.inbox import (
     SetConfig,
     SetLearning,
     SetSpeed,
+    SetTauPrime,
     SetWorld,
 )
 from app.web.session.learner import copy_table
@@ -140,6 +141,8 @@ class Stage:
             commands.append(adopt)
         elif setup.learning is not None:
             commands.append(SetLearning(setup.learning))
+        if setup.tau_prime is not None:
+            commands.append(SetTauPrime(setup.tau_prime))
         if setup.pose is not None:  # (a new world or policy starts a new episode anyway)
             commands.append(Reset(setup.pose_radians()))
         if setup.freeze_noise is not None:

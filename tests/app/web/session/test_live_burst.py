@@ -25,10 +25,11 @@ from rlpr.qlambda import LearnConfig
 from sim.config import RUNNING, SimConfig
 from sim.loading import load_world
 
-SETTINGS = [  # (variant, grlpr, sim)
-    ("eq1", True, SimConfig()),
-    ("split", True, SimConfig(rho=3, sigma=0.2)),
-    ("eq1", False, SimConfig(prolongation=0.05)),
+SETTINGS = [  # (variant, grlpr, sim, tau')
+    ("eq1", True, SimConfig(), "piece"),
+    ("split", True, SimConfig(rho=3, sigma=0.2), "piece"),
+    ("eq1", False, SimConfig(prolongation=0.05), "piece"),
+    ("split", False, SimConfig(rho=20), "wall"),  # the what-if switch of the panel
 ]
 
 
@@ -57,10 +58,13 @@ def assert_same_agent(ours: LiveAgent, theirs: LiveAgent) -> None:
 
 
 def agent_pair(index: int, seed: int) -> tuple[ExploringAgent, ExploringAgent]:
-    variant, grlpr, sim = SETTINGS[index]
+    variant, grlpr, sim, tau_prime = SETTINGS[index]
     world = load_world("office")
-    return tuple(ExploringAgent(world, sim, LearnConfig(grlpr=grlpr), variant=variant,  # type: ignore[return-value]
+    pair = tuple(ExploringAgent(world, sim, LearnConfig(grlpr=grlpr), variant=variant,
                                 seed=seed) for _ in range(2))
+    for agent in pair:
+        agent.set_tau_prime(tau_prime)  # type: ignore[arg-type]
+    return pair  # type: ignore[return-value]
 
 
 @settings(max_examples=12, deadline=None)

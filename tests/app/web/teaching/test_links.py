@@ -44,14 +44,15 @@ def test_a_full_link_gives_the_setup_it_names() -> None:
         views=Views(regions=True, labels=False, q_map=True, q_map_heading=45, traces=False),
         explain_bit=6)
     assert read("?rho=none").setup.noise == Noise()  # perfect lines, the rest default
+    assert read("?tau=wall").setup.tau_prime == "wall"
 
 
 def test_every_problem_of_a_link_is_named_at_once() -> None:
     found = problems("?world=ofice&rhoo=3&policy=best&pose=1,2&views=regions,map&"
                      "lesson=1-regions&step=9&grlpr=yes&sigma=2")
     assert found[0] == ("'rhoo': not a key of a link (did you mean 'rho'?); the keys: world, "
-                        "reading, rho, prolong, sigma, policy, variant, grlpr, learning, pose, "
-                        "views, qheading, bit, lesson, step")
+                        "reading, rho, prolong, sigma, tau, policy, variant, grlpr, learning, "
+                        "pose, views, qheading, bit, lesson, step")
     assert found[1] == ("world 'ofice': not on this server (did you mean 'office'?) (it has: "
                         "office, loop, floor)")
     assert found[2].startswith("policy 'best': not on this server (it has: new, office-grlpr")
@@ -70,6 +71,7 @@ def test_every_problem_of_a_link_is_named_at_once() -> None:
     ("?step=2", "step: only with 'lesson'"),
     ("?world=office&world=loop", "'world': given twice"),
     ("?variant=eq2", "variant: Input should be 'eq1' or 'split'"),
+    ("?tau=walls", "tau: Input should be 'piece' or 'wall'"),
     ("?bit=99", "bit: expected a bit 0..10 (eq1) or 0..12 (split) or 'off'"),
     ("?qheading=500", "qheading: expected -180..180 degrees, found 500"),
     ("?lesson=9-gone", "lesson '9-gone': not on this server (it has: 1-regions, 2-noise)"),
