@@ -12,11 +12,14 @@ in 0.6-0.7 s.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import os
 import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, Literal
 
 Part = Literal["live", "training", "evaluation"]
@@ -93,38 +96,127 @@ def _warm(parts: Sequence[Part]) -> None:
         getattr(module, f"warm_{part}")()
 
 
+class Compiling:
+    """Kernels being compiled (or loaded) in a thread of this process, and the later parts in
+    a second process meanwhile when that is slow (:func:`start_compiling`)."""
+
+    def __init__(self, report: Callable[[str], None], parts: Sequence[Part]) -> None:
+        self._report, self._parts = report, tuple(parts)
+        self._done, self._first = threading.Event(), threading.Event()
+        self._failed: list[BaseException] = []
+        self._helper: Any = None
+        self._lock = threading.Lock()
+        self._start = time.perf_counter()
+        self.seconds: float | None = None
+        self._thread = threading.Thread(target=self._run, name="compile-kernels", daemon=True)
+        self._thread.start()
+        if len(self._parts) > 1:
+            threading.Thread(target=self._second_process, name="compile-helper",
+                             daemon=True).start()
+
+    def _second_process(self) -> None:
+        """Not cached (the first part is still at it after NOTICE_AFTER): the later parts
+        in a second process meanwhile (compiling is single-threaded)."""
+        if self._first.wait(NOTICE_AFTER):
+            return
+        with self._lock:
+            if not self._first.is_set():
+                self._helper = multiprocessing.get_context("spawn").Process(
+                    target=_warm, args=(self._parts[1:],), name="compile-kernels", daemon=True)
+                self._helper.start()
+
+    def _run(self) -> None:
+        try:
+            _warm(self._parts[:1])
+            self._mark("ready")
+            with self._lock:
+                self._first.set()
+                helper = self._helper
+            if helper is None:
+                _warm(self._parts[1:])
+            else:
+                helper.join()
+        except BaseException as error:  # re-raised by wait() in the caller's thread
+            self._failed.append(error)
+            self._mark("failed")
+        finally:
+            self._first.set()
+            self.seconds = time.perf_counter() - self._start
+            self._done.set()
+
+    @staticmethod
+    def _mark(state: str) -> None:
+        """A tab's kernels are there (or failed): the worker processes wait for this file
+        (:func:`wait_until_ready`)."""
+        marker = os.environ.get(READY_MARKER)
+        if marker:
+            with contextlib.suppress(OSError):
+                Path(marker).write_text(state)
+
+    def ready_for_tabs(self, timeout: float | None = None) -> bool:
+        """The first part (a tab's kernels) is there."""
+        return self._first.wait(timeout)
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait up to ``timeout`` s; True once done (a failed compile raises its error)."""
+        self._done.wait(timeout)
+        if self._failed:
+            raise self._failed[0]
+        return self._done.is_set()
+
+
+READY_MARKER = "RLPR_LAB_KERNELS_READY_FILE"
+"""Environment variable naming the file the serving process writes once its kernels are
+compiled: its worker processes (``serve --workers N``), which inherit it, wait for that file
+before they set a tab up, instead of all compiling the same kernels at once."""
+_current: Compiling | None = None
+
+
+def start_compiling(report: Callable[[str], None],
+                    parts: Sequence[Part] = ("live", "training")) -> Compiling:
+    """Start compiling (or loading) the kernels of ``parts`` in the background, and remember
+    it: :func:`wait_until_ready` (a tab's setup) waits for it, ``/api/health`` reports it."""
+    global _current
+    _current = Compiling(report, parts)
+    return _current
+
+
+def compiling() -> bool:
+    """Are this process's (or the serving process's) kernels still being compiled?"""
+    if _current is not None:
+        return not _current.ready_for_tabs(0)
+    marker = os.environ.get(READY_MARKER)
+    return marker is not None and marker != "" and not Path(marker).exists()
+
+
+def wait_until_ready(timeout: float = 300.0) -> None:
+    """Wait until the kernels :func:`start_compiling` started are there (at most
+    ``timeout`` s; a failed compile is logged where it ran, and the caller compiles what
+    it needs itself)."""
+    if _current is not None:
+        _current.ready_for_tabs(timeout)
+        return
+    deadline = time.monotonic() + timeout
+    while compiling() and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+
 def compile_kernels(report: Callable[[str], None],
                     parts: Sequence[Part] = ("live", "training")) -> float:
     """Compile (or load) the kernels of ``parts``; returns the seconds it took. When that
     takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening, and the
     later parts are compiled in a second process meanwhile (compiling is single-threaded)."""
-    start = time.perf_counter()
-    failed: list[BaseException] = []
-
-    def warm() -> None:
-        try:
-            _warm(parts)
-        except BaseException as error:  # re-raised in the caller's thread
-            failed.append(error)
-
-    thread = threading.Thread(target=warm, name="compile-kernels", daemon=True)
-    thread.start()
-    thread.join(NOTICE_AFTER)
-    slow = thread.is_alive()
+    work = Compiling(report, parts)
+    slow = not work.wait(NOTICE_AFTER)
     if slow:
         report("compiling the simulator's and the learner's kernels for this machine; "
                "once, then they are cached (about half a minute) ...")
-        helper = None
-        if len(parts) > 1:
-            helper = multiprocessing.get_context("spawn").Process(
-                target=_warm, args=(tuple(parts[1:]),), name="compile-kernels", daemon=True)
-            helper.start()
-        thread.join()
-        if helper is not None:
-            helper.join()
-    if failed:
-        raise failed[0]
-    seconds = time.perf_counter() - start
+    work.wait()
+    seconds = work.seconds or 0.0
     if slow:
         report(f"kernels compiled in {seconds:.0f} s")
     return seconds

@@ -16,10 +16,33 @@ async function showHealth() {
     // and the panel's World field says which
     status.textContent = `new tabs start in ${health.world}${placeholder} · ${mode}`;
     status.dataset.state = "ok";
+    compilingNote(health.kernels === "compiling");
+    if (health.kernels === "compiling") { // a new machine: the viewer waits for them
+      status.textContent = "preparing the simulator…";
+      status.dataset.state = "loading";
+      setTimeout(showHealth, 2000);
+    }
   } catch (error) {
     status.textContent = `server unreachable (${error.message})`;
     status.dataset.state = "error";
   }
+}
+
+// the whole sentence under the header while the kernels compile (the status line is short)
+function compilingNote(on) {
+  let note = document.getElementById("kernels-note");
+  if (!on) {
+    if (note) note.remove();
+    return;
+  }
+  if (note) return;
+  note = document.createElement("p");
+  note.id = "kernels-note";
+  note.className = "note";
+  note.setAttribute("role", "status");
+  note.textContent = "Preparing the simulator for this machine: its kernels compile once, " +
+    "in about half a minute. The scene and the panel appear when they are ready.";
+  document.querySelector("header").after(note);
 }
 
 showHealth();

@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from app.api.deps import WriteAccess, same_token
 from app.api.errors import ErrorBody
 from app.api.guard import media_type
+from app.warmup import compiling
 from app.web.server.context import Context, SessionLike
 from app.web.session.inbox import Command, Pause, Play, Reset, SetReading, SetSpeed, Step
 from app.web.session.job_pool import JobInfo
@@ -42,6 +43,10 @@ class Health(BaseModel):
                                  "ended is being started again, or after one ended for good.")
     reading: str = Field(description="The reading new sessions start under (serve --reading).")
     readings: list[str] = Field(description="The named readings a session can switch to.")
+    kernels: Literal["ready", "compiling"] = Field(
+        "ready", description="'compiling': on a new machine the simulator's kernels are "
+        "still being compiled (once, about half a minute); tabs are set up once they are "
+        "there.")
 
 
 class CommandRequest(BaseModel):
@@ -104,6 +109,7 @@ def health(context: Context) -> Health:
         workers_running=1 if context.running is None else context.running(),
         reading=context.settings.reading,
         readings=reading_names(),
+        kernels="compiling" if compiling() else "ready",
     )
 
 

@@ -120,10 +120,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--workers: expected 1..64, got {args.workers}")
     if not 0 <= args.port <= 65535:
         raise UserError(f"--port: expected 0 to 65535 (0 = any free port), got {args.port}")
-    from app.warmup import compile_kernels
     from rlpr.readings import DEFAULT_READING
 
     reading_arg(args.reading)  # an unknown name is a one-line error
+    work = _start_compiling()
     settings = WebSettings(
         world=args.world, host=args.host, port=args.port, data_dir=args.data_dir,
         shared=args.shared, api_token=token, workers=args.workers,
@@ -135,8 +135,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--world {args.world}: {error}") from None
     sock = bind(args.host, args.port)
     url = url_for(args.host, sock.getsockname()[1])
-    # on a new machine the first tab would wait ~20 s for them, its first training 12 s more
-    compile_kernels(lambda line: print(line, flush=True))
+    _compile_in_background(work)
     server = uvicorn.Server(server_config(app))
     print(f"RLPR Lab is serving at {url}  (API docs: {url}docs; Ctrl+C stops)", flush=True)
     print(f"new sessions start under reading {settings.reading}", flush=True)
@@ -164,3 +163,37 @@ def _open_when_started(server: uvicorn.Server, url: str) -> None:
             webbrowser.open(url)
             return
         time.sleep(0.05)
+
+
+def _start_compiling() -> Any:
+    """Compile (or load) the kernels from the start, in the background: the page answers
+    meanwhile and a tab is set up once they are there (app.warmup.wait_until_ready; the
+    worker processes wait for the file the environment names)."""
+    import tempfile
+
+    from app import warmup
+
+    folder = tempfile.mkdtemp(prefix="rlpr-lab-kernels-")
+    os.environ[warmup.READY_MARKER] = os.path.join(folder, "ready")
+    return warmup.start_compiling(lambda line: print(line, flush=True))
+
+
+def _compile_in_background(work: Any) -> None:
+    """Cached kernels load in about a second; on a new machine they take about half a
+    minute, once: serve meanwhile, and say so, and say when they are there."""
+    from app.warmup import NOTICE_AFTER
+
+    def tell() -> None:
+        try:
+            if work.wait(NOTICE_AFTER):
+                return
+            print("compiling the simulator's and the learner's kernels for this machine, once "
+                  "(about half a minute): the page answers meanwhile and shows the scene when "
+                  "they are ready", flush=True)
+            work.wait()
+            print(f"kernels compiled in {work.seconds:.0f} s", flush=True)
+        except Exception as error:  # each tab compiles what it needs itself then
+            print(f"compiling the kernels failed ({error}); tabs compile what they need",
+                  flush=True)
+
+    threading.Thread(target=tell, name="kernels-notice", daemon=True).start()

@@ -54,3 +54,33 @@ def test_the_evaluation_warm_up_compiles_what_evaluating_a_real_policy_runs() ->
         policy = load_any_policy(path)
         evaluate(policy, load_world("office"), SimConfig(rho=5.0), EvalConfig(runs=1, steps=5))
     assert list(evaluation_episodes.signatures) == compiled, [p.name for p in demos]
+
+
+def test_serving_starts_at_once_and_a_tab_waits_for_the_kernels(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: object) -> None:
+    """rlpr-lab serve compiles in the background (the page answers meanwhile, /api/health
+    says 'compiling'); a tab's setup waits for the first part; the worker processes wait for
+    the file the environment names, which is written once that part is there."""
+    from pathlib import Path
+
+    marker = Path(str(tmp_path)) / "ready"
+    monkeypatch.setenv(warmup.READY_MARKER, str(marker))
+    monkeypatch.setattr(warmup, "_current", None)
+    monkeypatch.setattr(warmup, "warm_live", lambda: time.sleep(0.6))
+    monkeypatch.setattr(warmup, "warm_training", lambda: time.sleep(0.3))
+    start = time.perf_counter()
+    work = warmup.start_compiling(lambda line: None)
+    assert warmup.compiling() and not marker.exists()
+    warmup.wait_until_ready()
+    assert 0.5 < time.perf_counter() - start < 0.85  # the tab's part only, not training
+    assert not warmup.compiling() and marker.read_text() == "ready"
+    assert work.wait(5) and work.seconds is not None and work.seconds >= 0.85
+    # a worker process: no compile of its own, the serving process's file
+    monkeypatch.setattr(warmup, "_current", None)
+    marker.unlink()
+    assert warmup.compiling()
+    marker.write_text("ready")
+    warmup.wait_until_ready(timeout=1)
+    assert not warmup.compiling()
+    monkeypatch.delenv(warmup.READY_MARKER)
+    assert not warmup.compiling()  # not served by `rlpr-lab serve`: nothing to wait for

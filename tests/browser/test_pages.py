@@ -110,6 +110,30 @@ def test_a_mistyped_demo_link_says_so_and_names_the_known_ones(
     page.close()
 
 
+def test_while_the_kernels_compile_the_page_says_so_and_then_stops(
+        module_browser: BrowserContext, module_live: LiveApp) -> None:
+    """On a new machine rlpr-lab serve answers at once and compiles in the background:
+    /api/health says 'compiling' (faked here: this server's kernels are compiled)."""
+    page = module_browser.new_page()
+    health = httpx.get(module_live.url + "api/health", timeout=10).json()
+    assert health["kernels"] == "ready"
+    answers = {"kernels": "compiling"}
+
+    def fake(route: Route) -> None:
+        route.fulfill(content_type="application/json", body=json.dumps({**health, **answers}))
+
+    page.route("**/api/health", fake)
+    page.goto(module_live.url)
+    note = page.locator("#kernels-note")
+    expect(note).to_contain_text("Preparing the simulator for this machine", timeout=15_000)
+    expect(page.locator("#status")).to_have_attribute("data-state", "loading")
+    screenshot(page, "kernels-compiling")
+    answers["kernels"] = "ready"  # the page asks again every 2 s while compiling
+    expect(note).to_have_count(0, timeout=10_000)
+    expect(page.locator("#status")).to_contain_text("new tabs start in")
+    page.close()
+
+
 @pytest.mark.parametrize("width", [1024, 390])
 def test_every_button_label_of_the_panel_shows_whole(
         module_browser: BrowserContext, module_live: LiveApp, width: int) -> None:

@@ -21,6 +21,7 @@ import viser
 
 from app.api.deps import same_token
 from app.storage import Storage, default_data_dir
+from app.warmup import wait_until_ready
 from app.web.panel.actions import ActionPanel
 from app.web.panel.controller import SessionController
 from app.web.panel.controls import ControlPanel
@@ -238,6 +239,9 @@ class SessionHub:
                          client: viser.ClientHandle) -> None:
         def run() -> None:
             try:
+                # on a new machine the kernels compile in the background (serve): a tab is
+                # set up once they are there, instead of compiling them again meanwhile
+                wait_until_ready()
                 step(client)
             except Exception:
                 log.exception("client %s: %s failed", client.client_id, step.__name__)
