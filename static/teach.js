@@ -273,7 +273,8 @@ function openLink(link, timeoutMs = 60000) {
     } else if (performance.now() - start < timeoutMs) {
       setTimeout(tryOnce, 300);
     } else {
-      showNote("the viewer did not load: the link was not opened");
+      showNote("the link was not opened: the panel has no \"Scene link\" field (not " +
+               "loaded yet, or a viewer of a shared session, who cannot steer)");
     }
   };
   tryOnce();
