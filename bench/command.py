@@ -3,7 +3,9 @@
 The figures come from a registry, :data:`BENCHMARKS`: a name, the function measuring it
 (``(BenchSettings) -> float``) and what it means. Another package adds its figures by adding
 entries here (e.g. ``bench/training.py``'s training speed); :data:`DERIVED` holds figures
-computed from others measured in the same run.
+computed from others measured in the same run. An entry that repeats its measurement can
+return :class:`Figures`: the medians, their ranges over the repeats (printed beside them and
+saved as the run's ``ranges``) and a table of its own to print after the figures.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import json
 import shlex
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from app.errors import UserError, first_line
@@ -24,10 +26,20 @@ from bench.simulator import BenchSettings
 
 
 @dataclass(frozen=True)
+class Figures:
+    """Several figures of one entry with what a plain dict cannot say: each one's range over
+    the entry's repeats (its value is their median) and lines to print after the figures."""
+
+    values: dict[str, float]
+    ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    report: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
 class Benchmark:
     """One entry: ``measure`` gives one figure, or several named ones from one run."""
 
-    measure: Callable[[BenchSettings], float | dict[str, float]]
+    measure: Callable[[BenchSettings], float | dict[str, float] | Figures]
     unit: str
     description: str
 
@@ -55,6 +67,13 @@ def _training(settings: BenchSettings) -> dict[str, float]:
 
     figures = measure_training(quick=settings.repeats == 1)
     return {k: float(v) for k, v in figures.items()}
+
+
+def _profile(settings: BenchSettings) -> Figures:
+    from bench.step_profile import bench
+
+    profile = bench(quick=settings.repeats == 1)
+    return Figures(profile.figures, profile.ranges, profile.lines)
 
 
 BENCHMARKS: dict[str, Benchmark] = {
@@ -89,6 +108,10 @@ BENCHMARKS: dict[str, Benchmark] = {
     "train": Benchmark(
         _training, "", "the whole training loop (sim, RLPR, learner, test blocks), office, "
         "GRLPR, 40,000 episodes (--quick: fewer, extrapolated)"),
+    "profile": Benchmark(
+        _profile, "", "where a training step's time goes: µs per training step of each stage "
+        "(sensing, line detection and noise, region bits, collision, learner, test blocks), "
+        "replayed over steps recorded from training, perfect lines and rho = 20"),
 }
 
 DERIVED: dict[str, tuple[Callable[[dict[str, float]], float], tuple[str, ...], str]] = {
@@ -98,6 +121,8 @@ DERIVED: dict[str, tuple[Callable[[dict[str, float]], float], tuple[str, ...], s
 
 QUICK_STEPS = 20_000
 _GROUP: dict[str, str] = {}  # figure -> the entry that measured it (entries giving several)
+_RANGES: dict[str, tuple[float, float]] = {}  # figure -> its range over its entry's repeats
+_REPORTS: dict[str, list[str]] = {}  # entry -> the lines it prints after the figures
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -133,6 +158,8 @@ def settings_from(args: argparse.Namespace) -> BenchSettings:
 
 def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
     results: dict[str, float] = {}
+    _RANGES.clear()
+    _REPORTS.clear()
     with benchmark.one_core():
         for name in names:
             try:
@@ -144,6 +171,10 @@ def measure(names: list[str], settings: BenchSettings) -> dict[str, float]:
                 print(f"rlpr-lab bench: {name} failed: {type(error).__name__}: "
                       f"{first_line(error)}", file=sys.stderr)
                 continue
+            if isinstance(value, Figures):
+                _RANGES.update(value.ranges)
+                _REPORTS[name] = value.report
+                value = value.values
             if isinstance(value, dict):
                 results.update(value)
                 _GROUP.update(dict.fromkeys(value, name))
@@ -195,8 +226,17 @@ def run(args: argparse.Namespace) -> int:
         else:
             unit, description = "x", DERIVED[name][2]
         shown = f"{value:>14,.3f}" if 0 < abs(value) < 1 else f"{value:>14,.1f}"
+        if name in _RANGES:
+            description = f"range {_RANGES[name][0]:,.3f}-{_RANGES[name][1]:,.3f}"
         print(f"  {name:<31} {shown} {unit:<8} {description}")
-    record = {**results, "machine": {**benchmark.machine(), **watch.as_dict()}}
+    for name in args.only or list(BENCHMARKS):
+        for line in _REPORTS.get(name, []):
+            print(line)
+    record: dict[str, object] = {**results,
+                                 "machine": {**benchmark.machine(), **watch.as_dict()}}
+    ranges = {name: list(_RANGES[name]) for name in results if name in _RANGES}
+    if ranges:
+        record["ranges"] = ranges
     if args.json:
         print(json.dumps(record))
     if args.save is not None:  # after printing: a folder that refuses it loses no figure

@@ -19,17 +19,18 @@ CHURN_KEYS = {"churn_steady_max_gap_ms", "churn_leave_max_gap_ms", "churn_leave_
 
 @pytest.mark.slow(seconds=45)
 def test_bench_quick_json(capsys: pytest.CaptureFixture[str]) -> None:
-    # every entry but the web one, which drives a real browser (run it with --only web), and
-    # the soak, a minute even when quick (tests/bench/test_soak.py runs it)
-    assert main(["bench", "--json", "--quick",
-                 *[f"--only={name}" for name in BENCHMARKS if name not in ("web", "soak")]]) == 0
+    # every entry but the web one, which drives a real browser (run it with --only web), the
+    # soak, a minute even when quick (tests/bench/test_soak.py runs it), and the step profile,
+    # two trainings even when quick (tests/bench/test_step_profile.py runs it small)
+    assert main(["bench", "--json", "--quick", *[f"--only={name}" for name in BENCHMARKS
+                                                 if name not in ("web", "soak", "profile")]]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     figures = json.loads(lines[-1])
     assert set(figures) >= KEYS | FRAME_KEYS | CHURN_KEYS
     for key in FRAME_KEYS | CHURN_KEYS:  # issue 13: where a frame's server time goes; churn
         assert figures[key] > 0, key
     single = {name for name in BENCHMARKS
-              if name not in ("train", "web", "frames", "soak", "churn")}
+              if name not in ("train", "web", "frames", "soak", "churn", "profile")}
     assert single <= set(figures)
     for key in KEYS:
         assert isinstance(figures[key], float) and figures[key] > 0, key
