@@ -51,7 +51,7 @@ def new_stats(n: int) -> EpisodeStats:
     return EpisodeStats(np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.float64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def detected_line_ids(buf: SensorBuffers, params: SimParams, num_lines: int) -> np.ndarray:
     """Which wall each of the first ``num_lines`` detected segments of ``buf.lines`` comes
     from: the index of the line of collinear walls (``sim/lines.py``) with ``merge_collinear``,
@@ -65,7 +65,7 @@ def detected_line_ids(buf: SensorBuffers, params: SimParams, num_lines: int) -> 
     return buf.vis_wall[:num_lines]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observed_code(buf: SensorBuffers, params: SimParams, rp: ReprParams, num_lines: int) -> int:
     """psi_r of the detected segments in ``buf``: Eq. (1) (or the split variant), or with
     ``rp.tau_by_wall`` the what-if's tau' by wall identity."""
@@ -75,7 +75,7 @@ def observed_code(buf: SensorBuffers, params: SimParams, rp: ReprParams, num_lin
     return int(rlpr_code(buf.lines, num_lines, rp.split, rp.box_half_size, rp.near_depth))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sense_key(pose: np.ndarray, world: WorldArrays, params: SimParams, rp: ReprParams,
               rng: np.random.Generator, buf: SensorBuffers, key: np.ndarray) -> int:
     """Observe at ``pose`` and write psi = (c1..c7, psi_r) into ``key``; returns psi_r."""
@@ -88,7 +88,7 @@ def sense_key(pose: np.ndarray, world: WorldArrays, params: SimParams, rp: ReprP
     return int(code)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _start(pose: np.ndarray, episode: int, starts: np.ndarray, world: WorldArrays,
            params: SimParams, rng: np.random.Generator, buf: SensorBuffers) -> None:
     if starts.shape[0] > 0:

@@ -85,7 +85,7 @@ def new_traces(capacity: int) -> Traces:
                   ints(), ints(), np.zeros(capacity), np.zeros(1, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_values(table: QTable, row: int, code: int, grlpr: bool, out: np.ndarray) -> None:
     """Q(o, .) of the observation in ``row`` (or, for an unseen one, EMPTY: its initial value)."""
     for a in range(out.shape[0]):
@@ -150,7 +150,7 @@ def is_greedy(q: np.ndarray, action: int) -> bool:
     return q[action] >= q.max()
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mark(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np.ndarray,
           key: int, action: int, accumulating: bool) -> None:
     """e(key, a) = 1 (replacing) or += 1 (accumulating); a full list drops its weakest entry."""
@@ -175,7 +175,7 @@ def _mark(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np.
     length[0] = n + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mark_trace(traces: Traces, row: int, code: int, action: int, accumulating: bool,
                grlpr: bool) -> None:
     """Mark the features of (o, a): its row, and for GRLPR also its psi_r tile."""
@@ -185,7 +185,7 @@ def mark_trace(traces: Traces, row: int, code: int, action: int, accumulating: b
               traces.coarse_length, code, action, accumulating)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_td(table: QTable, traces: Traces, delta: float, lp: LearnParams) -> None:
     """Move every traced weight by alpha * delta * e (each GRLPR tiling by its share of that)."""
     step = lp.alpha * delta * lp.tiling_share
@@ -197,7 +197,7 @@ def apply_td(table: QTable, traces: Traces, delta: float, lp: LearnParams) -> No
                 step * traces.coarse_value[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _decay(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np.ndarray,
            factor: float, cutoff: float) -> None:
     kept = 0
@@ -211,20 +211,20 @@ def _decay(keys: np.ndarray, actions: np.ndarray, values: np.ndarray, length: np
     length[0] = kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def decay_traces(traces: Traces, factor: float, cutoff: float) -> None:
     _decay(traces.row, traces.action, traces.value, traces.length, factor, cutoff)
     _decay(traces.coarse_code, traces.coarse_action, traces.coarse_value,
            traces.coarse_length, factor, cutoff)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def clear_traces(traces: Traces) -> None:
     traces.length[0] = 0
     traces.coarse_length[0] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def td_error(reward: float, q_now: float, q_next: np.ndarray,
              terminal: bool, gamma: float) -> float:
     """Watkins: bootstrap from the greedy value of the next observation (0 at a terminal)."""
@@ -233,7 +233,7 @@ def td_error(reward: float, q_now: float, q_next: np.ndarray,
     return reward + gamma * q_next.max() - q_now
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def learn_step(table: QTable, traces: Traces, row: int, code: int, action: int,
                reward: float, q_next: np.ndarray, next_action: int, terminal: bool,
                running: bool, lp: LearnParams, q_scratch: np.ndarray) -> float:

@@ -57,7 +57,7 @@ def _hash(key: np.ndarray) -> np.uint64:
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _slot_of(slots: np.ndarray, keys: np.ndarray, key: np.ndarray) -> int:
     """Index of the slot holding ``key``, or of the empty slot where it would go."""
     mask = uint64(slots.shape[0] - 1)
@@ -76,13 +76,13 @@ def _slot_of(slots: np.ndarray, keys: np.ndarray, key: np.ndarray) -> int:
         s = int((uint64(s) + uint64(1)) & mask)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def find(table: QTable, key: np.ndarray) -> int:
     """Row of ``key``, or EMPTY when the observation was never seen."""
     return table.slots[_slot_of(table.slots, table.keys, key)]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def find_or_insert(table: QTable, key: np.ndarray) -> int:
     """Row of ``key``, inserting it (with ``init`` values) if new; EMPTY if the table is full."""
     s = _slot_of(table.slots, table.keys, key)

@@ -113,7 +113,7 @@ def make_buffers(arrays: WorldArrays, params: SimParams) -> SensorBuffers:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def landmark_scan(
     pose: np.ndarray, walls: np.ndarray, landmarks: np.ndarray, params: SimParams,
     rng: np.random.Generator, buf: SensorBuffers,
@@ -133,7 +133,7 @@ def landmark_scan(
         buf.landmarks[k] = -1 if (wall < 0 or dropped) else landmarks[wall]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def to_robot_frame(pose: np.ndarray, world: np.ndarray, n: int, out: np.ndarray) -> None:
     """Robot frame: +y along the heading, +x to the right."""
     c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -144,7 +144,7 @@ def to_robot_frame(pose: np.ndarray, world: np.ndarray, n: int, out: np.ndarray)
             out[i, 2 * e + 1] = dx * c + dy * s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _near_lines(buf: SensorBuffers) -> int:
     """The lines of the near walls, each once, in order of first appearance."""
     n = 0
@@ -159,7 +159,7 @@ def _near_lines(buf: SensorBuffers) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def detect_lines(
     pose: np.ndarray, walls: np.ndarray, params: SimParams, rng: np.random.Generator,
     buf: SensorBuffers, redraw_holes: bool, draw_jitter_too: bool,
@@ -211,7 +211,7 @@ def detect_lines(
     return n_lines
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observe(
     pose: np.ndarray, walls: np.ndarray, landmarks: np.ndarray, params: SimParams,
     rng: np.random.Generator, buf: SensorBuffers,
@@ -237,7 +237,7 @@ def draw_episode_holes(walls: np.ndarray, params: SimParams, rng: np.random.Gene
         draw_holes(rng, units, everything, units.shape[0], params, buf.holes, buf.hole_count)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance(
     pose: np.ndarray, action: int, steps_taken: int, walls: np.ndarray, goal: np.ndarray,
     params: SimParams, rng: np.random.Generator,
@@ -262,7 +262,7 @@ def advance(
     return reward, RUNNING
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_and_observe(
     pose: np.ndarray, action: int, steps_taken: int, walls: np.ndarray, goal: np.ndarray,
     landmarks: np.ndarray, params: SimParams, rng: np.random.Generator, buf: SensorBuffers,
