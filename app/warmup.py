@@ -100,7 +100,10 @@ class Compiling:
     """Kernels being compiled (or loaded) in a thread of this process, and the later parts in
     a second process meanwhile when that is slow (:func:`start_compiling`)."""
 
-    def __init__(self, report: Callable[[str], None], parts: Sequence[Part]) -> None:
+    def __init__(self, report: Callable[[str], None], parts: Sequence[Part],
+                 parallel: bool = True) -> None:
+        """``parallel``: when slow, the later parts in a second process beside the first
+        (False: after it, so the first gets the machine: a server's tabs wait for it)."""
         self._report, self._parts = report, tuple(parts)
         self._done, self._first = threading.Event(), threading.Event()
         self._failed: list[BaseException] = []
@@ -110,7 +113,7 @@ class Compiling:
         self.seconds: float | None = None
         self._thread = threading.Thread(target=self._run, name="compile-kernels", daemon=True)
         self._thread.start()
-        if len(self._parts) > 1:
+        if parallel and len(self._parts) > 1:
             threading.Thread(target=self._second_process, name="compile-helper",
                              daemon=True).start()
 
@@ -181,7 +184,7 @@ def start_compiling(report: Callable[[str], None],
     """Start compiling (or loading) the kernels of ``parts`` in the background, and remember
     it: :func:`wait_until_ready` (a tab's setup) waits for it, ``/api/health`` reports it."""
     global _current
-    _current = Compiling(report, parts)
+    _current = Compiling(report, parts, parallel=False)  # a tab's kernels first
     return _current
 
 
