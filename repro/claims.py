@@ -88,3 +88,16 @@ def correlation(pairs: list[tuple[float, float]]) -> float | None:
     if data[:, 0].std() == 0 or data[:, 1].std() == 0:
         return None
     return float(np.corrcoef(data[:, 0], data[:, 1])[0, 1])
+
+
+def correlation_within(rows: list[tuple[object, float, float]]) -> float | None:
+    """The correlation of (x, y) after subtracting each group's means: what is left once the
+    groups (e.g. checkpoint, world, target noise) explain what they can."""
+    groups: dict[object, list[tuple[float, float]]] = {}
+    for group, x, y in rows:
+        groups.setdefault(group, []).append((x, y))
+    pairs = []
+    for members in groups.values():
+        data = np.asarray(members)
+        pairs += [tuple(row) for row in data - data.mean(axis=0)]
+    return correlation(pairs)

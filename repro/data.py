@@ -116,6 +116,19 @@ def mean_over_training(runs: list[RunData]) -> Stat:
     return Stat.of([float(r.success.mean()) for r in runs if r.success.size])
 
 
+def curve_end(runs: list[RunData], key: str, share: float) -> tuple[Stat, Stat]:
+    """``key`` ("success" or "collision") of the test blocks over the last ``share`` of
+    training and over the ``share`` before it, means per seed: (before, last)."""
+    before, last = [], []
+    for run in runs:
+        values = run.success if key == "success" else run.collision
+        width = max(1, round(values.size * share))
+        if values.size >= 2 * width:
+            before.append(float(values[-2 * width:-width].mean()))
+            last.append(float(values[-width:].mean()))
+    return Stat.of(before), Stat.of(last)
+
+
 def last_conf(runs: list[RunData], index: int = -1) -> Stat:
     return Stat.of([float(r.conf[index]["conf_vote"]) for r in runs if r.conf])
 

@@ -29,7 +29,7 @@ from repro.configs import (
 from repro.experiment_worlds import SOURCE_WORLD
 from repro.jobs import eval_job, train_job
 from repro.sweep import Job, job_key
-from rlpr.readings import DEFAULT_READING, Reading, get_reading
+from rlpr.readings import DEFAULT_READING, READINGS, Reading, get_reading
 from rlpr.regions import TauPrime, Variant
 
 if TYPE_CHECKING:
@@ -118,14 +118,21 @@ class Setup:
 
     def run(self, *, variant: Variant = "eq1", grlpr: bool = True, rho: int | None = None,
             prolongation: float = 0.0, sigma: float = 1.0, world: str = SOURCE_WORLD,
-            episodes: int | None = None, escape_actions: bool = False) -> RunConfig:
-        """A training run under this reading with the experiment's own settings."""
+            episodes: int | None = None, escape_actions: bool = False,
+            step_limit: int | None = None) -> RunConfig:
+        """A training run under this reading with the experiment's own settings.
+
+        ``step_limit``: a what-if (fig6-cause), not the paper's: the reading with this one
+        value changed, recorded as such in the run's reading (so in its key); None keeps the
+        reading's."""
+        reading = self.reading if step_limit is None else Reading.model_validate(
+            {**self.reading.model_dump(), "step_limit": step_limit})
         settings = TrainSettings(
             episodes=self.scale.episodes if episodes is None else episodes, variant=variant,
             sim=SimSettings(rho=rho, prolongation=prolongation, sigma=sigma,
                             escape_actions=escape_actions),
             learn=LearnSettings(grlpr=grlpr))
-        return RunConfig(world=world, reading=self.reading.model_dump(mode="json"),
+        return RunConfig(world=world, reading=reading.model_dump(mode="json"),
                          train=settings, checkpoints=self.scale.checkpoints,
                          conf_every=self.scale.conf_every)
 
@@ -204,7 +211,16 @@ def train_cost(run: RunConfig, reading: str = DEFAULT_READING) -> float:
     transfer-initialisation cost, scaled by the reading's measured factor
     (:data:`MEASURED_TRAIN_FACTOR`; an unknown reading is costed as the default one)."""
     factor = MEASURED_TRAIN_FACTOR.get(reading, MEASURED_TRAIN_FACTOR[DEFAULT_READING])
-    return factor * train_episodes_cost(run) + 2.0
+    own = READINGS.get(reading, READINGS[DEFAULT_READING]).step_limit
+    limit = 1.0 - STEP_LIMIT_SHARE + STEP_LIMIT_SHARE * int(run.reading["step_limit"]) / own
+    return factor * limit * train_episodes_cost(run) + 2.0
+
+
+STEP_LIMIT_SHARE = 0.5
+"""The share of a run's cost that scales with its step limit, for a run whose reading changes
+the named reading's limit (fig6-cause's what-if): its episodes that reach the goal or collide
+end before either limit. Measured: 272 of calibrated's 704 steps took 0.6-0.75 of the time
+(sigma = 0 and 60 %, three seeds each), this gives 0.69."""
 
 
 def train_episodes_cost(run: RunConfig) -> float:

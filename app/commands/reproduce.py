@@ -20,7 +20,7 @@ MAX_WORKERS = 4 * (os.cpu_count() or 1)
 only costs memory (a process per job, 346 for `all`, was accepted)."""
 
 CHOICES = ("fig5", "fig5-prolong", "fig6", "fig7", "fig8", "fig8-escape", "eq5-office",
-           "eq5-cause", "conf", "transfer-init", "all", "calibration")
+           "eq5-cause", "fig6-cause", "conf", "transfer-init", "all", "calibration")
 
 
 def register(subparsers: Any) -> None:

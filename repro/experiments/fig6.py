@@ -9,6 +9,8 @@ from repro.data import final, series_runs
 from repro.plans import Experiment, Plan, Scale, Series, Setup
 
 SIGMAS = (0.95, 0.85, 0.60, 0.40, 0.20)
+PAPER_SIXTY = 2 / 3  # "the goal is reached in about two third of the test runs" at sigma = 60 %
+SIXTY_TOLERANCE = 0.10  # [choice] "about": within 10 points
 
 
 def fig6_plan(setup: Setup) -> Plan:
@@ -23,8 +25,9 @@ def fig6_claims(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> list[C
     sixty = success["sigma = 60 %"]
     return [
         Claim("fig6", f"test success after {scale.episodes:,} episodes, sigma = 60 %",
-              "about two thirds", sixty.pct(), "mean within 10 points of 66.7 %",
-              status(abs(sixty.mean - 2 / 3) <= 0.10, sixty)),
+              "about two thirds", sixty.pct(),
+              f"mean within {SIXTY_TOLERANCE * 100:.0f} points of {PAPER_SIXTY * 100:.1f} %",
+              status(abs(sixty.mean - PAPER_SIXTY) <= SIXTY_TOLERANCE, sixty)),
         Claim("fig6", "success falls as sigma falls", "lower for higher distortion",
               "; ".join(f"{k}: {s.pct()}" for k, s in success.items()),
               "non-increasing from 95 % to 20 % (2-point tolerance)",

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,7 @@ from repro.claims import (
     Claim,
     by_checkpoint,
     correlation,
+    correlation_within,
     in_worlds,
     noise,
     status,
@@ -148,10 +150,30 @@ def _outliers_info(results: list[EvalResult]) -> Claim:
                                            for m, (bad, total) in counts.items()), "-", "info")
 
 
+@dataclass(frozen=True)
+class ConfTrend:
+    """Conf(pi') of the Eq. (5) policies beside their collisions. Conf is a number of the
+    source checkpoint (one per seed and checkpoint, the same in every world and at every
+    target noise), so the claim's correlation compares the sources' checkpoints."""
+
+    by_checkpoint: dict[int, tuple[float, float]]  # episodes -> (mean Conf, mean collisions)
+    pooled: float | None  # over every evaluation (the claim's number)
+    within: float | None  # within each (checkpoint, world, target noise): seeds compared
+
+
+def conf_trend(results: list[EvalResult]) -> ConfTrend:
+    """:class:`ConfTrend` of the Eq. (5) evaluations among ``results``."""
+    rows = [(item, int(r["checkpoint"]), float(r["conf"]), float(r["collision_rate"]))
+            for item, r in results if item.method == "vote" and r.get("conf") is not None]
+    marks = sorted({mark for _, mark, _, _ in rows})
+    means = {mark: (float(np.mean([c for _, m, c, _ in rows if m == mark])),
+                    float(np.mean([y for _, m, _, y in rows if m == mark]))) for mark in marks}
+    return ConfTrend(means, correlation([(c, y) for _, _, c, y in rows]), correlation_within(
+        [((mark, item.world, item.rho), c, y) for item, mark, c, y in rows]))
+
+
 def _conf_claim(results: list[EvalResult]) -> Claim:
-    votes = [(float(r["conf"]), float(r["collision_rate"])) for item, r in results
-             if item.method == "vote" and r.get("conf") is not None]
-    corr = correlation(votes)
+    corr = conf_trend(results).pooled
     return Claim("fig8", "Eq. (5): higher Conf(pi') performs better (correlation of Conf with "
                  "the collision rate over checkpoints, seeds, target noise and the office-like "
                  "targets)", "higher confidence, better",

@@ -5,6 +5,11 @@ measured when the report is made (:mod:`.measured`), never typed in. A cause who
 condition does not hold is not given: the difference is then marked "not analysed" rather
 than explained by a stale text. A possible reason that no measurement here checks is labelled
 as such.
+
+Causes follow the report's scale: runs shorter than the paper's 40,000 episodes (``--quick``)
+are first of all short, so there every difference gets the cause of its scale, measured from
+the runs' own learning curves where they say the runs were still learning when they stopped.
+A claim about perfect lines never gets a line-noise cause.
 """
 
 from __future__ import annotations
@@ -20,7 +25,17 @@ from repro.diagnostics import hole_cover
 from repro.experiment_worlds import OFFICE_LIKE, SOURCE_WORLD, STRESS_WORLD
 from repro.experiments.conf import PAPER_CONF
 from repro.experiments.eq5_cause import LOSS_SAMPLES, TARGET_RHO, loss_text
+from repro.experiments.fig6 import PAPER_SIXTY, SIXTY_TOLERANCE
+from repro.experiments.fig6_cause import (
+    BUDGET_METRES,
+    NO_LANDMARKS,
+    SHORT,
+    SIXTY,
+    SIXTY_SIGMA,
+)
+from repro.plans import FULL
 from repro.report.measured import SAMPLES, Diagnostics
+from repro.report.short_runs import perfect_lines_only, short_training, still_learning
 from rlpr.readings import Reading
 
 Cause = tuple[str, str]  # (short name shared by the claims it explains, explanation)
@@ -32,8 +47,17 @@ def _pct(x: float) -> str:
     return f"{x:.0%}"
 
 
+CONFOUND_SHARE = 0.5
+"""[choice] Conf's correlation with collisions is the checkpoint's when, compared within one
+checkpoint, world and target noise, at most this share of it is left."""
+
+
 def cause(experiment: str, what: str, d: Diagnostics) -> Cause:
-    """The cause of one difference under the report's first reading."""
+    """The cause of one difference under the report's first reading, at the report's scale."""
+    if d.scale.episodes < FULL.episodes:
+        return short_training(experiment, what, d)
+    if experiment in ("fig5", "fig5-prolong") and perfect_lines_only(what):
+        return still_learning(experiment, what, d) or NOT_ANALYSED
     handlers: dict[str, Callable[[str, Diagnostics], Cause]] = {
         "fig5": _line_noise, "fig5-prolong": _line_noise, "fig6": _fig6, "fig7": _fig7,
         "fig8": _fig8, "eq5-office": _eq5_office, "conf": _conf}
@@ -122,6 +146,8 @@ def _fig6(what: str, d: Diagnostics) -> Cause:
                 "negligible\"). A possible reason, not measured here: unreliable landmarks "
                 "dilute the fine tiling, so the coarse tile carries more of the decisions, "
                 "including near walls.")
+    if "sigma = 60 %" in what and "test success" in what:
+        return _psi_r_alone(d)
     pairs = _out_of_order(d.fig6_success)
     if "falls" not in what or not pairs:
         return NOT_ANALYSED
@@ -135,6 +161,44 @@ def _fig6(what: str, d: Diagnostics) -> Cause:
                 f"{shown}, and their seed ranges overlap." + guess)
     return ("sigma order not explained", f"{shown}, beyond the seed ranges (or with a single "
             "seed, whose spread is unknown)." + guess)
+
+
+def _psi_r_alone(d: Diagnostics) -> Cause:
+    """sigma = 60 % too successful, if fig6-cause measured psi_r alone at about two thirds."""
+    found = d.psi_r_alone
+    if not found or d.step_limits is None:
+        return NOT_ANALYSED
+    (alone, alone_out), (sixty, sixty_out) = found[NO_LANDMARKS], found[SIXTY]
+    (short_alone, short_out), (short_sixty, _) = found[NO_LANDMARKS + SHORT], found[SIXTY + SHORT]
+    if sixty.mean <= PAPER_SIXTY or alone.mean < PAPER_SIXTY - SIXTY_TOLERANCE:
+        return NOT_ANALYSED
+    own, short = d.step_limits
+    rays = d.reading.sim().num_rays
+    level = "above" if alone.mean > PAPER_SIXTY else "about"
+    rest = (" The step limit is how psi_r alone reaches the goal, but not all of why sigma = "
+            f"60 % does: with the short limit it still reaches {short_sixty.pct()}. A possible "
+            "reason, not measured here: under this reading's robot the partial landmark vectors "
+            f"({rays * SIXTY_SIGMA:.1f} of the {rays} scans right on average) tell the "
+            "crossing's arms apart."
+            if short_sixty.mean > PAPER_SIXTY + SIXTY_TOLERANCE else
+            " With the short limit sigma = 60 % is about the paper's two thirds: the step limit "
+            "is the cause.")
+    return ("psi_r alone finds the goal",
+            f"GRLPR trained with no landmark information at all (fig6-cause: sigma = 0 %, every "
+            f"scan lost, so both tilings see psi_r alone; a what-if, not one of the paper's runs) "
+            f"reaches {alone.pct()} final test success in {SOURCE_WORLD}, {level} the paper's "
+            f"two thirds at sigma = 60 %: under `{d.reading_name}` psi_r alone shows the way to "
+            f"the goal, and landmarks, however unreliable, only add to it (sigma = 60 %: "
+            f"{sixty.pct()}). psi_r cannot tell the goal's dead end from the others, so it finds "
+            f"the goal by touring the world: {alone_out.pct()} of its test runs end at the step "
+            f"limit, {sixty_out.pct()} at sigma = 60 %. With the step limit cut from {own} to "
+            f"{short} steps (the steps that cover {BUDGET_METRES:g} m; a what-if) psi_r alone "
+            f"reaches {short_alone.pct()} ({short_out.pct()} time out)." + rest +
+            f" The landmark noise is the paper's: each of the {rays} scans is lost "
+            "independently with probability 1 - sigma (drawn anew at every observation, our "
+            "reading of \"each single landmark scan\") and then reports no landmark (\"in case "
+            "of a failure, no landmark is detected\"), the \"-\" of a scan with nothing in "
+            "range.")
 
 
 # --- Section 5: transfer ----------------------------------------------------------------------
@@ -188,7 +252,7 @@ def _fig8(what: str, d: Diagnostics) -> Cause:
                 f"{_pct(d.adhoc_first)} of their runs in the office-like targets already at "
                 "the first checkpoint, which leaves no room to get worse.")
     if "Conf(pi')" in what:
-        return NOT_ANALYSED
+        return _conf_follows_checkpoint(d)
     noisy = re.search(r"target rho = (\d+)", what)
     if noisy and int(noisy.group(1)) in d.tau_prime_losses:  # rho = 10, 20: not rho = 1
         holes = _holes_turn_tau_prime_off(d)
@@ -204,6 +268,31 @@ def _fig8(what: str, d: Diagnostics) -> Cause:
             f"final source, under `{d.reading_name}`), the share of observations without data "
             f"is {_unseen_text(d, OFFICE_LIKE)}; and in the stress world "
             f"{_unseen_text(d, (STRESS_WORLD,))}." + _in_source_text(d) + _escape_text(d))
+
+
+def _conf_follows_checkpoint(d: Diagnostics) -> Cause:
+    """Conf's correlation with collisions, if both fall with training and little of it is
+    left within a checkpoint."""
+    t = d.conf_trend
+    if t is None or t.pooled is None or t.within is None or len(t.by_checkpoint) < 2:
+        return NOT_ANALYSED
+    marks = sorted(t.by_checkpoint)
+    (conf0, hit0), (conf1, hit1) = t.by_checkpoint[marks[0]], t.by_checkpoint[marks[-1]]
+    if not (conf1 < conf0 and hit1 < hit0) or abs(t.within) > CONFOUND_SHARE * abs(t.pooled):
+        return NOT_ANALYSED
+    shown = ", ".join(f"{t.by_checkpoint[m][0]:.3f}" for m in marks)
+    rho = d.reading.transfer_source_rho
+    source = "perfect lines" if rho is None else f"rho = {rho}"
+    return ("Conf falls as the noisy source learns",
+            "Conf(pi') is a number of the source checkpoint, the same in every world and at "
+            "every target noise, so the correlation over the evaluations compares checkpoints. "
+            f"Under `{d.reading_name}` fig8's tabular source is trained at {source} (the "
+            f"reading's transfer_source_rho): its Conf falls with training ({shown} at "
+            f"{', '.join(f'{m:,}' for m in marks)} episodes) while its Eq. (5) policies collide "
+            f"less ({hit0:.1%} at the first checkpoint, {hit1:.1%} at the last, mean over seeds, "
+            "office-like targets and target noise). Both fall with training, so the "
+            f"correlation ({t.pooled:+.2f}) has the sign of the checkpoint; compared within one "
+            f"checkpoint, world and target noise (seeds only) it is {t.within:+.2f}.")
 
 
 def _by_wall_text(d: Diagnostics) -> str:

@@ -3,8 +3,9 @@ first reading: how often line noise changes psi_r and how many of the set tau' b
 off (``repro/diagnostics.py``, eq5-cause's Monte Carlo), how many
 observations in each target world have a psi_r for which fig8's transferred source has no
 data, and the numbers of the finished experiments the causes compare (table growth, collisions
-in the training world, with escape actions and with tau' by wall identity, ...). Every field
-is None or empty when the experiment it comes from is not in the folder."""
+in the training world, with escape actions and with tau' by wall identity, psi_r alone in
+fig6-cause, Conf by checkpoint in fig8, how the learning curves end, ...). Every field is None
+or empty when the experiment it comes from is not in the folder."""
 
 from __future__ import annotations
 
@@ -15,11 +16,12 @@ from typing import Any
 import numpy as np
 
 from repro.claims import by_checkpoint, in_worlds
-from repro.data import Stat, eval_results, final, is_complete, series_runs
+from repro.data import Stat, curve_end, eval_results, final, is_complete, series_runs
 from repro.diagnostics import Reliability, TauPrimeLoss, psi_r_reliability, random_codes
 from repro.experiment_worlds import OFFICE_LIKE, SOURCE_WORLD, TARGETS
-from repro.experiments import eq5_cause
-from repro.plans import Plan, Scale, series_key
+from repro.experiments import eq5_cause, fig6_cause
+from repro.experiments.fig8 import ConfTrend, conf_trend
+from repro.plans import FULL, Plan, Scale, series_key
 from repro.registry import plans
 from repro.sweep import job_dir
 from rlpr.readings import Reading, get_reading
@@ -29,6 +31,9 @@ from sim.loading import load_world
 
 SAMPLES = 2000  # random poses per diagnostic
 NOISE = {"perfect lines": None, "rho = 1": 1, "rho = 10": 10, "rho = 20": 20}
+END_SHARE = 0.25
+"""[choice] How a learning curve ends: its test blocks over the last quarter of training
+against the quarter before (fig5 at full scale: episodes 30,000-35,000 vs 35,000-40,000)."""
 FLIPS = (("rho = 1", 1, 0.0), ("rho = 10", 10, 0.0), ("rho = 20", 20, 0.0),
          ("rho = 20 + 5 cm", 20, 0.05), ("rho = 20 + 10 cm", 20, 0.10))
 
@@ -58,6 +63,13 @@ class Diagnostics:
     conf_end: dict[str, Stat] = field(default_factory=dict)  # conf: label -> final Conf
     noisy_source_success: Stat | None = None  # conf's rho = 10 run: final test success
     noisy_source_rows: tuple[float, float] | None = None  # its table: first checkpoint, end
+    # fig6-cause: label -> (final success, final timeouts); (the reading's, the what-if's limit)
+    psi_r_alone: dict[str, tuple[Stat, Stat]] = field(default_factory=dict)
+    step_limits: tuple[int, int] | None = None
+    conf_trend: ConfTrend | None = None  # fig8: Conf(pi') and collisions by checkpoint
+    # experiment -> series -> metric ("success", "collision") -> (the quarter before, the last)
+    curve_ends: dict[str, dict[str, dict[str, tuple[Stat, Stat]]]] = field(default_factory=dict)
+    scale: Scale = FULL  # the report's scale: its runs' length
 
 
 def no_data_share(q_has_data: np.ndarray, world: str, sim: SimConfig, *, split: bool,
@@ -79,12 +91,14 @@ def measure(out: Path, scale: Scale, seeds: list[int], reading: str) -> Diagnost
                    for label, rho, prolong in FLIPS}
     every = {name: plan for name, plan in plans(scale, reading).items()
              if is_complete(plan, scale, seeds, out)}
-    found: dict[str, Any] = {"tau_prime_losses": eq5_cause.losses(reading)}
+    found: dict[str, Any] = {"tau_prime_losses": eq5_cause.losses(reading), "scale": scale,
+                             "curve_ends": {name: _curve_ends(plan, seeds, out)
+                                            for name, plan in every.items()}}
     if "fig8" in every and seeds:
         found["unseen"] = _unseen(_policy(out, every["fig8"], seeds[0]), values)
-    for name, helper in (("fig5", _fig5), ("fig6", _fig6), ("fig7", _fig7), ("fig8", _fig8),
-                         ("fig8-escape", _escape), ("eq5-office", _office),
-                         ("eq5-cause", _cause), ("conf", _conf)):
+    for name, helper in (("fig5", _fig5), ("fig6", _fig6), ("fig6-cause", _psi_r_alone),
+                         ("fig7", _fig7), ("fig8", _fig8), ("fig8-escape", _escape),
+                         ("eq5-office", _office), ("eq5-cause", _cause), ("conf", _conf)):
         if name in every:
             found.update(helper(every[name], scale, seeds, out))
     return Diagnostics(reading, values, reliability, **found)
@@ -125,6 +139,18 @@ def _fig6(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
             "fig6_collisions": {k: final(v, "final_collision_rate") for k, v in runs.items()}}
 
 
+def _curve_ends(plan: Plan, seeds: list[int], out: Path
+                ) -> dict[str, dict[str, tuple[Stat, Stat]]]:
+    runs = {s.label: series_runs(plan, s.label, seeds, out) for s in plan.series}
+    return {label: {key: curve_end(found, key, END_SHARE) for key in ("success", "collision")}
+            for label, found in runs.items()}
+
+
+def _psi_r_alone(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
+    return {"psi_r_alone": fig6_cause.outcomes(plan, seeds, out),
+            "step_limits": fig6_cause.step_limits(plan)}
+
+
 def _fig7(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
     results = in_worlds(eval_results(plan, scale, seeds, out), OFFICE_LIKE)
     return {"fig7_adhoc": {s.label: (
@@ -145,7 +171,8 @@ def _fig8(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:
     results = eval_results(plan, scale, seeds, out)
     adhoc = by_checkpoint(in_worlds(results, OFFICE_LIKE), "adhoc", None, "collision_rate")
     return {"without_escape": _perfect_means(results, TARGETS),
-            "adhoc_first": float(np.mean(adhoc[min(adhoc)])) if adhoc else None}
+            "adhoc_first": float(np.mean(adhoc[min(adhoc)])) if adhoc else None,
+            "conf_trend": conf_trend(in_worlds(results, OFFICE_LIKE))}
 
 
 def _escape(plan: Plan, scale: Scale, seeds: list[int], out: Path) -> Numbers:

@@ -14,6 +14,7 @@ from repro import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
 from repro.configs import checkpoint_episodes
 from repro.data import Stat, smooth
 from repro.experiment_worlds import OFFICE_LIKE, TARGETS
+from repro.experiments.fig6_cause import budget_step_limit
 from repro.sweep import job_key
 from rlpr.readings import DEFAULT_READING, get_reading
 
@@ -50,8 +51,11 @@ def test_runs_are_shared_between_experiments() -> None:
     # 4 (fig5) + 2 (prolongation 5 and 10 cm) + 5 (fig6) + 2 (fig7) + 2 (conf: perfect
     # lines and rho 10; fig8's tabular source is one of them unless the reading trains it at
     # another noise) + 2 (transfer-init in loop: from scratch and initialised; its source is
-    # fig8's) + 1 (fig8-escape: tabular with escape actions)
-    per_seed = 16 + len({None, 10, source_rho})
+    # fig8's) + 1 (fig8-escape: tabular with escape actions) + fig6-cause: sigma = 0 % and,
+    # where its 60 m budget is not the reading's own step limit, both at that limit
+    reading = get_reading(DEFAULT_READING)
+    what_if = 2 if budget_step_limit(reading) != reading.step_limit else 0
+    per_seed = 16 + len({None, 10, source_rho}) + 1 + what_if
     assert len(trains) == per_seed * 2 == len({j.key for j in trains})
     evals = [j for j in every if j.kind == "eval"]
     assert len(evals) == evals_per_seed(FULL) * 2
@@ -146,8 +150,8 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert "Cause: *not measured*" not in report
     assert "Quick scale" in report and "not comparable" in report
     for stem in ("fig5/fig5-curves", "fig5-prolong/fig5-prolong-curves", "fig6/fig6-curves",
-                 "fig7/fig7-metrics", "fig8/fig8-collisions", "eq5-cause/eq5-cause-collisions",
-                 "conf/conf",
+                 "fig6-cause/fig6-cause-curves", "fig7/fig7-metrics", "fig8/fig8-collisions",
+                 "eq5-cause/eq5-cause-collisions", "conf/conf",
                  "transfer-init/transfer-init-curves"):
         for suffix in (".png", ".svg"):
             path = out / DEFAULT_READING / f"{stem}{suffix}"
@@ -161,7 +165,7 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         "eq5-cause-trajectories-vote-tabular-loop-rho10.png",
         "eq5-cause-trajectories-vote-tabular-loop-rho10-tau-by-wall.png"}
     runs = sorted((out / "runs").iterdir())
-    assert len(runs) == 18
+    assert len(runs) == 21  # 18, and fig6-cause's sigma = 0 % and its two what-ifs
     for run in runs:
         for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
                      "done.json"):
@@ -216,12 +220,13 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
     assert main(["reproduce", "all", "--seeds", "5", "--out", str(tmp_path / "x"),
                  "--workers", "2", "--dry-run"]) == 0
     last = capsys.readouterr().out.splitlines()[-1]
-    # 18 training runs and 331 evaluations per seed
-    assert last.startswith("1745 of 1745 job(s) to run; estimated")
+    # 21 training runs and 331 evaluations per seed
+    assert last.startswith("1760 of 1760 job(s) to run; estimated")
     minutes = float(re.search(r"about ([0-9.]+) min", last).group(1))  # type: ignore[union-attr]
     # the committed run of this command (docs/results) took 9,671 core-seconds of training
-    # and about 496 of evaluation: 85 minutes on 2 workers (it had estimated 30)
-    assert 80 <= minutes <= 90
+    # and about 496 of evaluation: 85 minutes on 2 workers (it had estimated 30); fig6-cause,
+    # added since, adds 15 runs of about 80-140 s each (measured: 70-141 s)
+    assert 93 <= minutes <= 103
     assert last.endswith("on 2 worker(s)")
     assert not (tmp_path / "x").exists()
 
@@ -233,16 +238,17 @@ def test_the_cost_model_fits_the_committed_runs(reading: str) -> None:
 
     from repro.configs import RunConfig
     from repro.plans import train_cost
-    from repro.registry import REGISTRY
 
     measured, estimated = {}, {}
-    for name in REGISTRY:
+    committed = []
+    for name, plan in plans(FULL, reading).items():
         path = ROOT / "docs" / "results" / reading / name / f"{name}-runs.csv"
-        if not path.is_file():  # an experiment added since (eq5-cause): its runs are others'
+        if not path.is_file():  # an experiment added since (eq5-cause, fig6-cause)
             continue
+        committed.append(plan)
         for row in csv.DictReader(path.read_text().splitlines()):
             measured[row["key"]] = float(row["seconds"])
-    for job in jobs_for(list(plans(FULL, reading).values()), FULL, list(range(5))):
+    for job in jobs_for(committed, FULL, list(range(5))):
         if job.kind == "train":
             estimated[job.key] = train_cost(RunConfig.model_validate(job.config), reading)
     assert set(measured) == set(estimated) and len(measured) == 90
