@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import difflib
 import unicodedata
+from collections.abc import Iterable
 
 from sim.world import BIDI_CONTROLS
 
@@ -30,3 +32,9 @@ def printable(text: str) -> str:
         (f"\\u{ord(c):04x}" if ord(c) > 0xff else f"\\x{ord(c):02x}")
         if (is_control(c) and c != "\n") or c in BIDI_CONTROLS else c
         for c in text)
+
+
+def did_you_mean(value: str, known: Iterable[str]) -> str:
+    """`` (did you mean 'office'?)`` for the closest of ``known``, or "" if none is close."""
+    close = difflib.get_close_matches(value, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""

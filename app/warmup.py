@@ -100,11 +100,10 @@ class Compiling:
     """Kernels being compiled (or loaded) in a thread of this process, and the later parts in
     a second process meanwhile when that is slow (:func:`start_compiling`)."""
 
-    def __init__(self, report: Callable[[str], None], parts: Sequence[Part],
-                 parallel: bool = True) -> None:
+    def __init__(self, parts: Sequence[Part], parallel: bool = True) -> None:
         """``parallel``: when slow, the later parts in a second process beside the first
         (False: after it, so the first gets the machine: a server's tabs wait for it)."""
-        self._report, self._parts = report, tuple(parts)
+        self._parts = tuple(parts)
         self._done, self._first = threading.Event(), threading.Event()
         self._failed: list[BaseException] = []
         self._helper: Any = None
@@ -179,12 +178,11 @@ before they set a tab up, instead of all compiling the same kernels at once."""
 _current: Compiling | None = None
 
 
-def start_compiling(report: Callable[[str], None],
-                    parts: Sequence[Part] = ("live", "training")) -> Compiling:
+def start_compiling(parts: Sequence[Part] = ("live", "training")) -> Compiling:
     """Start compiling (or loading) the kernels of ``parts`` in the background, and remember
     it: :func:`wait_until_ready` (a tab's setup) waits for it, ``/api/health`` reports it."""
     global _current
-    _current = Compiling(report, parts, parallel=False)  # a tab's kernels first
+    _current = Compiling(parts, parallel=False)  # a tab's kernels first
     return _current
 
 
@@ -213,7 +211,7 @@ def compile_kernels(report: Callable[[str], None],
     """Compile (or load) the kernels of ``parts``; returns the seconds it took. When that
     takes longer than :data:`NOTICE_AFTER`, ``report`` is told what is happening, and the
     later parts are compiled in a second process meanwhile (compiling is single-threaded)."""
-    work = Compiling(report, parts)
+    work = Compiling(parts)
     slow = not work.wait(NOTICE_AFTER)
     if slow:
         report("compiling the simulator's and the learner's kernels for this machine; "

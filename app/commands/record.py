@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import difflib
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from app.commands.args import add_data_dir_argument, make_out_dir, path_arg
-from app.errors import UserError
+from app.errors import UserError, did_you_mean
 
 DEFAULT_SECONDS = 30.0
 
@@ -46,9 +45,8 @@ def run_record(args: argparse.Namespace) -> int:
     demo = next((d for d in DEMOS if d.slug == args.demo), None)
     if demo is None:
         slugs = [d.slug for d in DEMOS]
-        close = difflib.get_close_matches(args.demo, slugs, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise UserError(f"--demo: no demo {args.demo!r}{hint}; the demos: {', '.join(slugs)}")
+        raise UserError(f"--demo: no demo {args.demo!r}{did_you_mean(args.demo, slugs)}; "
+                        f"the demos: {', '.join(slugs)}")
     try:
         recorder = Recorder(args.seconds, args.fps or DEFAULT_FPS, title=demo.label,
                             caption=demo.text, armed=False)

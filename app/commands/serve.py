@@ -175,7 +175,7 @@ def _start_compiling() -> Any:
 
     folder = tempfile.mkdtemp(prefix="rlpr-lab-kernels-")
     os.environ[warmup.READY_MARKER] = os.path.join(folder, "ready")
-    return warmup.start_compiling(lambda line: print(line, flush=True))
+    return warmup.start_compiling()
 
 
 def _compile_in_background(work: Any) -> None:

@@ -69,7 +69,7 @@ def test_serving_starts_at_once_and_a_tab_waits_for_the_kernels(
     monkeypatch.setattr(warmup, "warm_live", lambda: time.sleep(0.6))
     monkeypatch.setattr(warmup, "warm_training", lambda: time.sleep(0.3))
     start = time.perf_counter()
-    work = warmup.start_compiling(lambda line: None)
+    work = warmup.start_compiling()
     assert warmup.compiling() and not marker.exists()
     warmup.wait_until_ready()
     assert 0.5 < time.perf_counter() - start < 0.85  # the tab's part only, not training

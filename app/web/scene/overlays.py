@@ -166,6 +166,13 @@ def label_places(found: list[Region]) -> dict[str, tuple[tuple[float, float], fl
             for name in names}
 
 
+def display_region_config(box_half_size: float, near_depth: float) -> RegionConfig:
+    """The regions as the scene draws them: the ring regions cut at :data:`DISPLAY_EXTENT`
+    (or just beyond the near regions, when they reach further)."""
+    return RegionConfig(box_half_size=box_half_size, near_depth=near_depth,
+                        outer_extent=max(DISPLAY_EXTENT, box_half_size + near_depth + 0.2))
+
+
 def lit_regions(variant: Variant, rlpr: int) -> tuple[set[str], list[int]]:
     """Regions lit by psi_r (near regions by tau, both regions of each tau' pair) and the
     tau' bits that are on (= boundaries to highlight)."""
@@ -190,7 +197,7 @@ class RegionsView:
     def __init__(self, scene: viser.SceneApi, variant: Variant, box_half_size: float,
                  near_depth: float) -> None:
         self._scene = scene
-        self._config = self._region_config(box_half_size, near_depth)
+        self._config = display_region_config(box_half_size, near_depth)
         self._nodes: list[viser.SceneNodeHandle] = []
         self._shapes: dict[str, np.ndarray] = {}  # per region: its triangles' vertices
         self._kinds: dict[bool, tuple[str, ...]] = {}  # near? -> the regions of that kind
@@ -303,16 +310,11 @@ class RegionsView:
         """The regions as drawn (ring regions cut at the display extent)."""
         return self._config
 
-    @staticmethod
-    def _region_config(box_half_size: float, near_depth: float) -> RegionConfig:
-        return RegionConfig(box_half_size=box_half_size, near_depth=near_depth,
-                            outer_extent=max(DISPLAY_EXTENT, box_half_size + near_depth + 0.2))
-
     def set_near_depth(self, near_depth: float) -> None:
         """Draw the near regions R9..R13 ``near_depth`` deep (another reading's)."""
         if near_depth == self._config.near_depth:
             return
-        self._config = self._region_config(self._config.box_half_size, near_depth)
+        self._config = display_region_config(self._config.box_half_size, near_depth)
         self._build(self.variant)
         self._shown = None
 

@@ -31,7 +31,6 @@ a link: :func:`make_link` leaves it out and says so.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from urllib.parse import parse_qsl, urlencode, urlsplit
 
 from pydantic import ValidationError
 
+from app.errors import did_you_mean
 from app.web.session.session_state import SessionState
 from app.web.session.setup import NEW_LEARNER, Noise, Setup, Views
 
@@ -119,11 +119,6 @@ def make_link(state: SessionState, shown: Shown, worlds: Iterable[str]
     return "?" + urlencode(query, safe=","), notes
 
 
-def _did_you_mean(value: str, known: Iterable[str]) -> str:
-    close = difflib.get_close_matches(value, list(known), n=1)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
 def _query(link: str) -> list[tuple[str, str]]:
     link = link.strip()
     if len(link) > MAX_LINK:
@@ -146,7 +141,7 @@ def read_link(link: str, *, worlds: Iterable[str], policies: Iterable[str],
     given: dict[str, str] = {}
     for key, value in pairs:
         if key not in KEYS:
-            problems.append(f"{key!r}: not a key of a link{_did_you_mean(key, KEYS)}; the "
+            problems.append(f"{key!r}: not a key of a link{did_you_mean(key, KEYS)}; the "
                             f"keys: {', '.join(KEYS)}")
         elif key in given:
             problems.append(f"{key!r}: given twice")
@@ -182,7 +177,7 @@ def _names(given: dict[str, str], problems: list[str], worlds: Iterable[str],
         value = given[key]
         if value not in known:
             problems.append(f"{key} {value[:60]!r}: not on this server"
-                            f"{_did_you_mean(value, known)} (it has: {', '.join(known)})")
+                            f"{did_you_mean(value, known)} (it has: {', '.join(known)})")
         else:
             fields[key] = value
     if "step" in given:

@@ -24,10 +24,15 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from app.web.scene.overlays import DISPLAY_EXTENT, DROPPED_COLOUR, NOTHING_COLOUR, lit_regions
+from app.web.scene.overlays import (
+    DROPPED_COLOUR,
+    NOTHING_COLOUR,
+    display_region_config,
+    lit_regions,
+)
 from app.web.scene.world_scene import GOAL_COLOUR, LANDMARK_COLOURS, NO_LANDMARK_COLOUR
 from app.web.session.session_state import Frame
-from rlpr.regions import NEAR, RegionConfig, bit_labels, regions, tau_prime_pairs
+from rlpr.regions import NEAR, bit_labels, regions, tau_prime_pairs
 from sim.atomic import atomic_write_bytes
 from sim.config import ACTION_NAMES
 
@@ -165,9 +170,7 @@ def _meta(frame: Frame) -> dict[str, Any]:
     state, world = frame.state, frame.world
     arrays = world.arrays
     sim = state.sim
-    config = RegionConfig(box_half_size=sim.robot_radius, near_depth=state.near_depth,
-                          outer_extent=max(DISPLAY_EXTENT,
-                                           sim.robot_radius + state.near_depth + 0.2))
+    config = display_region_config(sim.robot_radius, state.near_depth)  # as the scene shows
     variant = frame.variant
     return {
         "world": {"name": world.name, "bounds": _round(arrays.bounds, 3),
