@@ -17,12 +17,12 @@ DEFAULT_SECONDS = 30.0
 def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "record", help="record a demo into a folder that plays without a server",
-        description="Run a demo (rlpr-lab serve's Demos: the same setup) for SECONDS of real "
+        description="Run a demo (rlpr-lab serve's Demos: the same setup) for S seconds of real "
         "time and write DIR/index.html and DIR/recording.js: a player that shows the robot, "
         "its scans, the detected pieces, the regions lit by psi_r, the bits and the Q values "
         "as recorded, with play, pause, scrub and speed. Host the folder anywhere static (a "
         "course page, python -m http.server) or open index.html directly. The second robot "
-        "of a two-robot demo is not recorded. docs/web.md, 'Recordings'.")
+        "of a two-robot demo is not recorded. docs/web.md, 'Links and recordings'.")
     from app.web.teaching.demos import DEMOS
 
     parser.add_argument("--demo", required=True, metavar="NAME",
