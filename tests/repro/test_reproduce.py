@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import repro
 from app.cli import main
 from repro import EXPERIMENTS, FULL, QUICK, Scale, jobs_for, plans
 from repro.configs import checkpoint_episodes
@@ -127,9 +129,18 @@ def test_checkpoints_and_helpers() -> None:
     assert stat.pct() == "60.0% (50%-70%)" and Stat.of([]).pct() == "n/a"
 
 
-@pytest.mark.slow(seconds=110)
-def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """The CI smoke test: every experiment at quick scale, one seed, one worker (about 30 s)."""
+# ``--quick`` made smaller for the suite: the same pipeline, every experiment, each checkpoint
+# and evaluation, at 1,000 episodes a run instead of 2,000 (83 s of CI's ten minutes; about
+# 45 s at this scale). Below it the report's rows go "no data" (at 600 the first checkpoint,
+# 120 episodes, has no Conf(pi') yet) and at 300 two of fig8's checkpoints fall on one episode.
+SMOKE = dataclasses.replace(QUICK, episodes=1_000, conf_every=100)
+
+
+@pytest.mark.slow(seconds=50)
+def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The CI smoke test: every experiment at (a smaller) quick scale, one seed, one worker."""
+    monkeypatch.setattr(repro, "QUICK", SMOKE)  # what ``reproduce --quick`` runs
     out = tmp_path / "repro"
     assert main(["reproduce", "all", "--quick", "--seeds", "1", "--out", str(out),
                  "--workers", "1", "--quiet"]) == 0
@@ -170,13 +181,13 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         for name in ("config.json", "curves.csv", "conf.csv", "policy.npz", "summary.json",
                      "done.json"):
             assert (run / name).is_file(), run / name
-        assert len(list((run / "checkpoints").glob("policy-*.npz"))) == QUICK.checkpoints
+        assert len(list((run / "checkpoints").glob("policy-*.npz"))) == SMOKE.checkpoints
         lines = (run / "curves.csv").read_text().splitlines()
         world = json.loads((run / "config.json").read_text())["world"]
-        episodes = QUICK.episodes if world == "office" else QUICK.transfer_episodes
+        episodes = SMOKE.episodes if world == "office" else SMOKE.transfer_episodes
         assert world in ("office", "loop")
         assert len(lines) == 1 + episodes // 100
-    assert len(list((out / "evals").glob("*/done.json"))) == evals_per_seed(QUICK)
+    assert len(list((out / "evals").glob("*/done.json"))) == evals_per_seed(SMOKE)
     capsys.readouterr()
     # a second invocation finds every run: nothing is redone, the report is rewritten
     assert main(["reproduce", "fig5-prolong", "--quick", "--seeds", "1", "--out", str(out),
@@ -184,7 +195,7 @@ def test_reproduce_all_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert capsys.readouterr().out.startswith("0 job(s) run, 4 reused")
     # a result edited by hand past any sense is not reported (7.5 was printed as 750 %): the
     # job runs again; a curves.csv that does not read is one line naming it
-    job = next(j for j in jobs_for([plans(QUICK)["fig5-prolong"]], QUICK, [0])
+    job = next(j for j in jobs_for([plans(SMOKE)["fig5-prolong"]], SMOKE, [0])
                if j.kind == "train")
     folder = out / "runs" / job.key
     done = json.loads((folder / "done.json").read_text())
