@@ -8,9 +8,11 @@ steps. Test blocks draw from their own Generator, so testing never changes the t
 
 from __future__ import annotations
 
+import copy
+import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -24,7 +26,7 @@ from rlpr.transfer import initial_q_from_transfer
 from sim.arrays import world_arrays
 from sim.config import COLLISION, GOAL, TIMEOUT, SimConfig
 from sim.kernels.robot import random_start
-from sim.kernels.sensing import make_buffers
+from sim.kernels.sensing import SensorBuffers, make_buffers
 from sim.world import World
 
 
@@ -169,23 +171,67 @@ class _Runner:
             status[first:first + stats.status.shape[0]] = stats.status
         return status
 
-    def test(self, state: TrainState) -> tuple[np.ndarray, np.ndarray]:
+    def test(self, state: TrainState, table: QTable | None = None,
+             buf: SensorBuffers | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """A test block on ``table`` (default the state's), with ``buf`` (default the learning's
+        sensor buffers; a block run beside the learning needs its own)."""
         stats = new_stats(self.tests.shape[0])
         greedy_episodes(self.arrays, self.params, self.rp, state.config.learn.grlpr,
-                        state.test_rng, self.buf, state.table, self.tests, stats)
+                        state.test_rng, self.buf if buf is None else buf,
+                        state.table if table is None else table, self.tests, stats)
         return stats.status, stats.steps
+
+
+def _test_block(state: TrainState, train_status: np.ndarray, status: np.ndarray,
+                steps: np.ndarray, start: float) -> TestBlock:
+    return TestBlock(
+        episode=state.episodes_done,
+        success_rate=float(np.mean(status == GOAL)),
+        collision_rate=float(np.mean(status == COLLISION)),
+        timeout_rate=float(np.mean(status == TIMEOUT)),
+        mean_steps=float(np.mean(steps)),
+        train_success_rate=float(np.mean(train_status == GOAL)),
+        observations=state.table.num_rows,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def table_copy(table: QTable) -> QTable:
+    """A copy of the rows in use (no spare room): what a test block run beside the learning
+    reads while the learning goes on changing the table."""
+    n = table.num_rows
+    return QTable(table.slots.copy(), table.keys[:n].copy(), table.values[:n].copy(),
+                  table.coarse.copy(), table.init.copy(), table.filled.copy())
+
+
+def spare_core() -> bool:
+    """Whether this process may use a second core (:func:`run_training`'s ``tests_beside``
+    for a run that is alone: ``rlpr-lab train``, the web app's background training)."""
+    try:
+        return len(os.sched_getaffinity(0)) > 1
+    except AttributeError:  # not on Linux
+        return (os.cpu_count() or 1) > 1
 
 
 def run_training(
     state: TrainState, episodes: int | None = None,
     on_block: Callable[[TrainState, TestBlock], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    *, tests_beside: bool = False,
 ) -> TrainState:
-    """Train ``episodes`` more episodes (default: up to ``config.episodes``) with test blocks."""
+    """Train ``episodes`` more episodes (default: up to ``config.episodes``) with test blocks.
+
+    ``tests_beside``: run each test block in a second thread, on a copy of the table as the
+    block found it, while the next training episodes run (both release the GIL): one run on
+    two cores. The results are the same to the bit (the tests read a copy and draw from
+    their own Generator; :func:`_run_beside`); only ``TestBlock.seconds`` differs. Off for
+    work that already fills every core (a sweep's jobs)."""
     c = state.config
     target = c.episodes if episodes is None else state.episodes_done + episodes
     runner = _Runner(state)
     start = time.perf_counter() - state.seconds
+    if tests_beside:
+        return _run_beside(state, runner, target, start, on_block, should_stop)
     while state.episodes_done < target:
         if should_stop is not None and should_stop():
             break
@@ -193,20 +239,60 @@ def run_training(
         train_status = runner.learn(state, n)
         state.episodes_done += n
         status, steps = runner.test(state)
-        state.seconds = time.perf_counter() - start
-        block = TestBlock(
-            episode=state.episodes_done,
-            success_rate=float(np.mean(status == GOAL)),
-            collision_rate=float(np.mean(status == COLLISION)),
-            timeout_rate=float(np.mean(status == TIMEOUT)),
-            mean_steps=float(np.mean(steps)),
-            train_success_rate=float(np.mean(train_status == GOAL)),
-            observations=state.table.num_rows,
-            seconds=state.seconds,
-        )
+        block = _test_block(state, train_status, status, steps, start)
+        state.seconds = block.seconds
         state.curve.append(block)
         if on_block is not None:
             on_block(state, block)
+    return state
+
+
+def _run_beside(state: TrainState, runner: _Runner, target: int, start: float,
+                on_block: Callable[[TrainState, TestBlock], None] | None,
+                should_stop: Callable[[], bool] | None) -> TrainState:
+    """:func:`run_training` with each test block in a second thread beside the next block's
+    training. ``on_block`` sees the state as the block ended (a copy of the table and the
+    training Generator then; the test Generator, the counts and the curve as they were), so
+    a checkpoint written there is the one the one-thread loop writes. It is called once the
+    test is done, so it runs one block's training late, and ``should_stop`` is asked before
+    each block's training, with the block before still being tested."""
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    c = state.config
+    test_buf = make_buffers(runner.arrays, runner.params)
+    pending: tuple[Future[tuple[np.ndarray, np.ndarray]], TrainState, np.ndarray] | None = None
+
+    def finish() -> None:
+        nonlocal pending
+        if pending is None:
+            return
+        future, at_end, train_status = pending
+        pending = None
+        status, steps = future.result()
+        block = _test_block(at_end, train_status, status, steps, start)
+        at_end.seconds = state.seconds = block.seconds
+        state.curve.append(block)
+        if on_block is not None:
+            on_block(at_end, block)
+
+    with ThreadPoolExecutor(1, thread_name_prefix="rlpr-test-block") as tester:
+        try:
+            while state.episodes_done < target:
+                if should_stop is not None and should_stop():
+                    break
+                n = min(c.test_every, target - state.episodes_done)
+                train_status = runner.learn(state, n)
+                finish()  # the block before: its test ran beside this training
+                state.episodes_done += n
+                at_end = replace(state, table=table_copy(state.table),
+                                 rng=copy.deepcopy(state.rng))
+                pending = (tester.submit(runner.test, at_end, at_end.table, test_buf),
+                           at_end, train_status)
+            finish()
+        finally:
+            if pending is not None:  # an error: let the thread end before the pool does
+                pending[0].cancel()
+                pending[0].exception()
     return state
 
 

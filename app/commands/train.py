@@ -183,7 +183,7 @@ def _write_results(state: Any, out: Path) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from rlpr import runs
-    from rlpr.training import run_training
+    from rlpr.training import run_training, spare_core
 
     if args.episodes < 1:
         raise UserError(f"--episodes: expected a positive number, got {args.episodes}")
@@ -213,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
         done[0] = block.episode
 
     try:
-        run_training(state, on_block=on_block)
+        run_training(state, on_block=on_block, tests_beside=spare_core())
     finally:
         if progress is not None:
             progress.close()

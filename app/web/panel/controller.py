@@ -30,7 +30,7 @@ from rlpr.evaluation import LoadedPolicy, load_any_policy
 from rlpr.policy import Policy, policy_bytes, save_transferred
 from rlpr.qtable import QTable, new_table
 from rlpr.regions import num_bits
-from rlpr.training import TestBlock, TrainConfig, new_state, run_training
+from rlpr.training import TestBlock, TrainConfig, new_state, run_training, spare_core
 from rlpr.transfer import (
     TransferredPolicy,
     policy_confidence,
@@ -98,7 +98,8 @@ def train_snapshot(snapshot: LearnerSnapshot, episodes: int, ctx: JobContext | N
             on_block(test)
 
     run_training(state, episodes, on_block=block,
-                 should_stop=(lambda: ctx.cancelled) if ctx is not None else None)
+                 should_stop=(lambda: ctx.cancelled) if ctx is not None else None,
+                 tests_beside=spare_core())
     if ctx is not None:
         ctx.raise_if_cancelled()
     return state.table
