@@ -9,7 +9,7 @@ and no compiling (a short warm-up run first loads or builds the numba cache).
 It runs as ``rlpr-lab train`` does: with a second core, each test block in a second thread
 beside the next block's training (``rlpr.training.run_training``'s ``tests_beside``, the same
 results to the bit); ``train_40k_seconds_one_thread`` is the same run on one thread, measured
-right after it.
+right after it, pinned to one core like the bench's other figures.
 
 ``train_steps_per_s`` counts training steps only, over the wall time that includes the
 test blocks (conservative: the test steps are done but not counted; ``test_steps`` says how
@@ -21,9 +21,11 @@ the way), so the extrapolation tends to overstate the full run's time.
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any
 
+from bench.simulator import cpu_affinity
 from rlpr.qlambda import LearnConfig
 from rlpr.training import (
     TestBlock,
@@ -68,8 +70,10 @@ def measure_training(quick: bool = False) -> dict[str, Any]:
     full run takes about half a minute each, a quick one a few seconds."""
     episodes = QUICK_EPISODES if quick else FULL_EPISODES
     run_training(new_state(benchmark_config(WARM_UP_EPISODES), load_world("office")))  # compile
-    beside = spare_core()
-    state, test_steps, seconds = _timed(episodes, beside)
+    # every core, as `rlpr-lab train` has them (`rlpr-lab bench` pins itself to one)
+    with cpu_affinity(lambda _: range(os.cpu_count() or 1)):
+        beside = spare_core()
+        state, test_steps, seconds = _timed(episodes, beside)
     alone, _, one_thread = _timed(episodes, False) if beside else (state, 0, seconds)
     if summary(alone)["final_success_rate"] != summary(state)["final_success_rate"]:
         raise RuntimeError("the two runs of the training benchmark differ: a bug")
