@@ -244,7 +244,9 @@ def test_dry_run_lists_jobs_and_estimates(tmp_path: Path,
 
 @pytest.mark.parametrize("reading", ["calibrated", "first-guess"])
 def test_the_cost_model_fits_the_committed_runs(reading: str) -> None:
-    """--dry-run's estimate against what the committed reproduction's 90 runs took."""
+    """--dry-run's estimate against what the 2026-12-15 reproduction's 90 runs took (both
+    readings; its calibrated timings are kept in docs/results/timings-2026-12-15/: the
+    2026-12-25 run's seconds are not costs, it was paused and shared with tests)."""
     import csv
 
     from repro.configs import RunConfig
@@ -252,8 +254,10 @@ def test_the_cost_model_fits_the_committed_runs(reading: str) -> None:
 
     measured, estimated = {}, {}
     committed = []
+    results = ROOT / "docs" / "results"
     for name, plan in plans(FULL, reading).items():
-        path = ROOT / "docs" / "results" / reading / name / f"{name}-runs.csv"
+        path = (results / "timings-2026-12-15" / "calibrated" / f"{name}-runs.csv"
+                if reading == "calibrated" else results / reading / name / f"{name}-runs.csv")
         if not path.is_file():  # an experiment added since (eq5-cause, fig6-cause)
             continue
         committed.append(plan)
