@@ -9,7 +9,7 @@ and no compiling (a short warm-up run first loads or builds the numba cache).
 It runs as ``rlpr-lab train`` does: with a second core, each test block in a second thread
 beside the next block's training (``rlpr.training.run_training``'s ``tests_beside``, the same
 results to the bit); ``train_40k_seconds_one_thread`` is the same run on one thread, measured
-right after it, pinned to one core like the bench's other figures.
+right after it, pinned to one core like the bench's other figures (not with ``--quick``).
 
 ``train_steps_per_s`` counts training steps only, over the wall time that includes the
 test blocks (conservative: the test steps are done but not counted; ``test_steps`` says how
@@ -74,12 +74,15 @@ def measure_training(quick: bool = False) -> dict[str, Any]:
     with cpu_affinity(lambda _: range(os.cpu_count() or 1)):
         beside = spare_core()
         state, test_steps, seconds = _timed(episodes, beside)
-    alone, _, one_thread = _timed(episodes, False) if beside else (state, 0, seconds)
-    if summary(alone)["final_success_rate"] != summary(state)["final_success_rate"]:
-        raise RuntimeError("the two runs of the training benchmark differ: a bug")
     headline = summary(state)
     scale = FULL_EPISODES / episodes
     suffix = "_extrapolated" if quick else ""
+    one: dict[str, Any] = {}
+    if not quick:  # the one-thread twin (--quick: a smoke run, one of them)
+        alone, _, one_thread = _timed(episodes, False) if beside else (state, 0, seconds)
+        if summary(alone)["final_success_rate"] != headline["final_success_rate"]:
+            raise RuntimeError("the two runs of the training benchmark differ: a bug")
+        one["train_40k_seconds_one_thread"] = round(one_thread, 2)
     return {
         "train_steps_per_s": round(state.steps_done / seconds, 1),
         "train_episodes_measured": state.episodes_done,
@@ -89,7 +92,7 @@ def measure_training(quick: bool = False) -> dict[str, Any]:
         "train_final_success_rate": headline["final_success_rate"],
         "train_tests_beside": float(beside),
         f"train_40k_seconds{suffix}": round(seconds * scale, 2),
-        f"train_40k_seconds_one_thread{suffix}": round(one_thread * scale, 2),
+        **one,
     }
 
 
