@@ -11,24 +11,15 @@ The browser may use every core (``rlpr-lab bench`` pins only itself).
 
 from __future__ import annotations
 
-import os
 import tempfile
 import time
-from contextlib import AbstractContextManager
 from typing import Any, NamedTuple
 
 import httpx
 import zstandard
 
 from bench.clients import unpack_batch
-from bench.simulator import cpu_affinity
-
-
-def _all_cores() -> AbstractContextManager[None]:
-    """Let processes started here (the browser) use every core, as a user's browser does:
-    ``rlpr-lab bench`` pins itself to one core for the kernel figures, and children inherit
-    the mask."""
-    return cpu_affinity(lambda _: range(os.cpu_count() or 1))
+from bench.simulator import all_cores
 
 
 def _browser(playwright: Any, profile: str) -> Any:
@@ -115,7 +106,7 @@ def slider_latency(url: str, trials: int, speed: float | None = None) -> SliderT
         socket.on("framesent", lambda p: sent.append((1000 * time.time(), p)))
         socket.on("framereceived", lambda p: received.append((1000 * time.time(), p)))
 
-    with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+    with all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = _browser(playwright, profile)
         page = context.new_page()
         page.on("websocket", on_websocket)
@@ -185,7 +176,7 @@ def first_frame_seconds(url: str) -> dict[str, float]:
     """Landing page to the first drawn frame: a fresh profile, then a second visit."""
     from playwright.sync_api import sync_playwright
 
-    with _all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
+    with all_cores(), sync_playwright() as playwright, tempfile.TemporaryDirectory() as profile:
         context = _browser(playwright, profile)
         first, _ = _time_to_first_frame(context, url)
         time.sleep(1.0)  # the first tab's session is freed

@@ -206,6 +206,12 @@ def cpu_affinity(cores: Callable[[set[int]], Iterable[int]]) -> Iterator[None]:
         setter(0, previous)
 
 
+def all_cores() -> AbstractContextManager[None]:
+    """Let this process (and what it starts) use every core, as a user's programs do:
+    ``rlpr-lab bench`` pins itself to one core for the kernel figures."""
+    return cpu_affinity(lambda _: range(os.cpu_count() or 1))
+
+
 def one_core() -> AbstractContextManager[None]:
     """Pin this process to one CPU, restoring the mask afterwards."""
     return cpu_affinity(lambda mask: {max(mask)})

@@ -21,11 +21,10 @@ the way), so the extrapolation tends to overstate the full run's time.
 
 from __future__ import annotations
 
-import os
 import time
 from typing import Any
 
-from bench.simulator import cpu_affinity
+from bench.simulator import all_cores
 from rlpr.qlambda import LearnConfig
 from rlpr.training import (
     TestBlock,
@@ -71,7 +70,7 @@ def measure_training(quick: bool = False) -> dict[str, Any]:
     episodes = QUICK_EPISODES if quick else FULL_EPISODES
     run_training(new_state(benchmark_config(WARM_UP_EPISODES), load_world("office")))  # compile
     # every core, as `rlpr-lab train` has them (`rlpr-lab bench` pins itself to one)
-    with cpu_affinity(lambda _: range(os.cpu_count() or 1)):
+    with all_cores():
         beside = spare_core()
         state, test_steps, seconds = _timed(episodes, beside)
     headline = summary(state)
