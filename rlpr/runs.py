@@ -102,9 +102,12 @@ def read_curves(path: Path, *, non_finite: bool = False) -> list[TestBlock]:
 
 
 def save_checkpoint(out: Path, state: TrainState) -> Path:
+    """The curves first, then the policy: a run stopped between the two writes resumes from
+    the checkpoint before, whose blocks the curves hold (the other way round, it would resume
+    from this one with the blocks since the one before missing)."""
     path = out / "checkpoints" / f"policy-{state.episodes_done:07d}.npz"
-    save_policy(path, state.table, policy_meta(state))
     write_curves(out, state)
+    save_policy(path, state.table, policy_meta(state))
     return path
 
 
@@ -157,6 +160,15 @@ def restore_state(state: TrainState, checkpoint: Path, curves: Path | None) -> T
         except ValueError as error:
             raise ValueError(f"{curves}: {error}") from None
         state.curve = [b for b in blocks if b.episode <= state.episodes_done]
+        every = state.config.test_every
+        missing = sorted(set(range(every, state.episodes_done + 1, every))
+                         - {b.episode for b in state.curve})
+        if missing:
+            raise ValueError(
+                f"{curves}: has no test blocks for episodes {missing[0]}-{missing[-1]}, before "
+                f"the checkpoint at {state.episodes_done} (the run was stopped while writing "
+                f"them); delete {checkpoint.name} and the checkpoints after it to resume from "
+                "an earlier one")
     return state
 
 

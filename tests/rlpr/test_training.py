@@ -170,6 +170,56 @@ def test_resuming_from_a_checkpoint_equals_an_uninterrupted_run(tmp_path: Path,
     assert whole.steps_done == resumed.steps_done
 
 
+def test_a_run_stopped_while_checkpointing_resumes_with_every_block(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stopped between the checkpoint's two writes, a run resumes from the checkpoint before
+    with every test block it had: its curve is the uninterrupted run's."""
+    config = _config(episodes=400, rho=4)
+    whole = _train(config)
+
+    class Stopped(Exception):
+        pass
+
+    writes: list[str] = []
+
+    def second_write_stops(write: Any) -> Any:
+        def wrapped(*args: Any) -> None:
+            writes.append(write.__name__)
+            if len(writes) == 2:
+                raise Stopped
+            write(*args)
+        return wrapped
+
+    def checkpoint_every_100(state: TrainState, block: Block) -> None:
+        if block.episode == 300:  # the second of this checkpoint's two writes never happens
+            monkeypatch.setattr(runs, "save_policy", second_write_stops(runs.save_policy))
+            monkeypatch.setattr(runs, "write_curves", second_write_stops(runs.write_curves))
+        runs.save_checkpoint(tmp_path, state)
+
+    with pytest.raises(Stopped):
+        _train(config, on_block=checkpoint_every_100)
+    monkeypatch.undo()
+    checkpoint = runs.latest_checkpoint(tmp_path)
+    assert checkpoint is not None and checkpoint.name == "policy-0000200.npz"
+    resumed = runs.restore_state(new_state(config, _office()), checkpoint,
+                                 tmp_path / "curves.csv")
+    run_training(resumed)
+    assert _curve(whole) == _curve(resumed)
+
+
+def test_restore_refuses_curves_with_blocks_missing(tmp_path: Path) -> None:
+    """A curve that lacks blocks before the checkpoint (written by a run stopped before the
+    fix above) is refused, naming the blocks, instead of giving a curve with a gap."""
+    state = _train(_config(episodes=300))
+    path = runs.save_checkpoint(tmp_path, state)
+    del state.curve[1:]
+    runs.write_curves(tmp_path, state)
+    with pytest.raises(ValueError, match=r"no test blocks for episodes 200-300, before the "
+                                         r"checkpoint at 300.*delete policy-0000300\.npz"):
+        runs.restore_state(new_state(_config(episodes=300), _office()), path,
+                           tmp_path / "curves.csv")
+
+
 def test_restore_refuses_another_configuration(tmp_path: Path) -> None:
     state = _train(_config(episodes=100))
     path = runs.save_checkpoint(tmp_path, state)
