@@ -9,16 +9,16 @@ mean and max over seeds.
 
 Why a generated file: the web app must not parse CSVs per tab, nor need ``docs/`` (a wheel
 has no ``docs/``). ``python -m app.reference_data`` writes ``app/reference_curves.json``
-(package data, ~240 kB); a test rebuilds it from ``docs/results`` and compares.
+(package data, ~310 kB); a test rebuilds it from ``docs/results`` and compares.
 
 Where the curves come from: a run folder's ``curves.csv`` committed under
-``docs/results/runs/<key>/`` (every calibrated run of Figs. 5 and 6, and first-guess's of
-Fig. 5, since 2026-12-25), else the calibration study's finals' curves
+``docs/results/runs/<key>/`` (every run of Figs. 5 and 6 under both readings, since
+2026-12-25), else the calibration study's finals' curves
 (``docs/results/calibration/jobs/<key>/curves.csv``; the calibrated reading is its winner, so
 the calibrated Fig. 5 runs at perfect lines, rho = 10 and rho = 20 *are* its finals: same
 reading, same settings, same seed, and the same three summary numbers, checked here). Each
 curve's last moving mean must equal the runs CSV's final success. A setting without kept
-curves (first-guess's Fig. 6: its last run kept its runs CSVs only) gets its final numbers only, and
+curves (a reading added later, until its runs are kept) gets its final numbers only, and
 the web app says so instead of drawing a band.
 """
 

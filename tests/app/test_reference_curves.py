@@ -48,9 +48,8 @@ def test_the_package_data_is_what_docs_results_give() -> None:
     (Setting("calibrated", "office", 20), "calibrated", "rho = 20", True),
     (Setting("first-guess", "office", 20), "first-guess", "rho = 20", True),
     (Setting("calibrated", "office", 20, prolongation=0.05), "calibrated",
-     "rho = 20, prolongation 5 cm", True),  # Figs. 5's curves are kept now; fig6's under
-    # first-guess are not (docs/results/README.md)
-    (Setting("first-guess", "office", None, sigma=0.6), "first-guess", "sigma = 60 %", False),
+     "rho = 20, prolongation 5 cm", True),  # every run's curves are kept now
+    (Setting("first-guess", "office", None, sigma=0.6), "first-guess", "sigma = 60 %", True),
 ])
 def test_a_setting_finds_the_band_of_its_reading_and_noise(
         setting: Setting, reading: str, label: str, curve: bool) -> None:
