@@ -74,3 +74,12 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     start at once and the short ones fill in around them, instead of one long test starting
     last and keeping the run waiting."""
     items.sort(key=lambda item: -expected_seconds(item))
+
+
+def pytest_sessionfinish() -> None:
+    """Stop the worker's Chromium, if a browser test started it (tests/support/browser.py)."""
+    import sys
+
+    browsers = sys.modules.get("tests.support.browser")
+    if browsers is not None:
+        browsers.stop_worker_browser()

@@ -1,9 +1,10 @@
-"""The real-Chromium fixtures: a fresh browser per test, or one browser and one app for a
+"""The real-Chromium fixtures: a fresh context per test, or one context and one app for a
 whole module (the teaching tests), and screenshots.
 
 Browser tests are marked ``@pytest.mark.browser`` and are never skipped: a missing
-Chromium is an error. Screenshots go to ``tests/artifacts/`` (git-ignored). Under
-pytest-xdist each worker process starts its own Chromium.
+Chromium is an error. Screenshots go to ``tests/artifacts/`` (git-ignored). Each pytest-xdist
+worker starts one Chromium, at its first browser test, and every context is one of it
+(``tests/support/browser.py``).
 """
 
 from __future__ import annotations
@@ -13,28 +14,21 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from playwright.sync_api import BrowserContext, Page, Playwright, sync_playwright
+from playwright.sync_api import BrowserContext, Page
 
-from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp
+from app.web.server.in_thread import LiveApp
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 VIEWPORT = {"width": 1024, "height": 700}
 
 
 @pytest.fixture
-def browser(tmp_path: Path) -> Iterator[BrowserContext]:
-    """A fresh headless Chromium (own profile directory) with one 1024x700 context."""
-    if not CHROMIUM.is_file():
-        pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
-    with sync_playwright() as playwright:
-        context = playwright.chromium.launch_persistent_context(
-            str(tmp_path / "chromium-profile"), executable_path=str(CHROMIUM),
-            args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT,  # type: ignore[arg-type]
-        )
-        try:
-            yield context
-        finally:
-            context.close()
+def browser() -> Iterator[BrowserContext]:
+    """A fresh context (1024 x 700) of this worker's headless Chromium."""
+    from tests.support.browser import chromium
+
+    with chromium(viewport=VIEWPORT) as context:
+        yield context
 
 
 @pytest.fixture
@@ -61,20 +55,11 @@ def module_live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveApp]:
 
 
 @pytest.fixture(scope="module")
-def module_playwright() -> Iterator[Playwright]:
-    from tests.support.browser import playwright_session
-
-    with playwright_session() as session:
-        yield session
-
-
-@pytest.fixture(scope="module")
-def module_browser(module_playwright: Playwright, tmp_path_factory: pytest.TempPathFactory
-                   ) -> Iterator[BrowserContext]:
-    """One Chromium (1024 x 700) for a whole test module."""
+def module_browser() -> Iterator[BrowserContext]:
+    """One context (1024 x 700) of the worker's Chromium for a whole test module."""
     from tests.support.browser import chromium
 
-    with chromium(module_playwright, tmp_path_factory.mktemp("profile")) as context:
+    with chromium(viewport=VIEWPORT) as context:
         yield context
 
 

@@ -13,8 +13,8 @@ from playwright.sync_api import BrowserContext, Page, expect
 from app.web import WebSettings
 from app.web.server.in_thread import LiveApp, serve_in_thread
 from bench.browser import first_frame_seconds
+from tests.support.browser import in_own_thread, sessions, wait_for
 from tests.support.browser import open_landing as open_viewer
-from tests.support.browser import sessions, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -82,7 +82,7 @@ def test_the_panel_says_when_the_frame_rate_is_reduced(
 
 def test_the_first_frame_is_timed_and_the_second_visit_is_cached(live_app: LiveApp) -> None:
     # what rlpr-lab bench reports as web_first_frame_s (landing page to the first drawn frame)
-    figures = first_frame_seconds(live_app.url)
+    figures = in_own_thread(first_frame_seconds, live_app.url)  # it starts a Playwright
     assert 0 < figures["web_first_frame_s"] < 60, figures
     assert 0 < figures["web_first_frame_repeat_s"] < 60, figures
     assert figures["web_first_frame_repeat_cached"] == 1.0  # /viewer/ was a 304 the 2nd time

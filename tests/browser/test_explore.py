@@ -11,7 +11,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from playwright.sync_api import BrowserContext, FrameLocator, Page, Playwright, expect
+from playwright.sync_api import BrowserContext, FrameLocator, Page, expect
 
 from app.web.server.in_thread import LiveApp
 from app.web.session.inbox import Pause, Reset, SetConfig
@@ -187,11 +187,9 @@ def test_the_camera_is_fitted_again_when_the_window_changes_size(
 
 
 @pytest.fixture(scope="module")
-def phone(module_playwright: Playwright, module_browser: BrowserContext,
-          tmp_path_factory: pytest.TempPathFactory) -> Iterator[BrowserContext]:
-    module_browser.close()  # one Chromium at a time: SwiftShader takes both cores
-    with chromium(module_playwright, tmp_path_factory.mktemp("phone"),
-                  viewport={"width": 390, "height": 844}, has_touch=True,
+def phone(module_browser: BrowserContext) -> Iterator[BrowserContext]:
+    module_browser.close()  # one page drawing at a time: SwiftShader takes both cores
+    with chromium(viewport={"width": 390, "height": 844}, has_touch=True,
                   is_mobile=True) as context:
         yield context
 

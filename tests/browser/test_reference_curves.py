@@ -18,7 +18,6 @@ from tests.support.browser import (
     live_server,
     newest_session,
     open_viewer,
-    playwright_session,
     screenshot,
     wait_for,
 )
@@ -46,9 +45,8 @@ def _series(viewer: Frame) -> dict[str, tuple[bool, int]]:
 @pytest.mark.slow(seconds=10)  # a server, a Chromium and 500 episodes of training
 def test_the_reference_is_drawn_behind_the_curve_and_the_checkbox_hides_it(
         tmp_path: Path) -> None:
-    with live_server(tmp_path / "data") as live, playwright_session() as playwright, \
-            chromium(playwright, tmp_path / "profile",
-                     viewport={"width": 1024, "height": 900}) as browser:  # plot and note
+    with live_server(tmp_path / "data") as live, \
+            chromium(viewport={"width": 1024, "height": 900}) as browser:  # plot and note
         page, viewer = open_viewer(browser, live)
         session = newest_session(live)
         controller = live.context.hub.controller(session.id)

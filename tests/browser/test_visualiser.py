@@ -19,8 +19,8 @@ from app.web.panel.view import ANSWER_ATTRIBUTE
 from app.web.server.in_thread import LiveApp
 from app.web.session.inbox import Pause, Play, Reset, SetSpeed, Step
 from app.web.session.session import Session
+from tests.support.browser import in_own_thread, sessions, wait_for
 from tests.support.browser import open_landing as open_viewer
-from tests.support.browser import sessions, wait_for
 
 pytestmark = pytest.mark.browser
 CONNECT_TIMEOUT_MS = 60_000
@@ -255,7 +255,7 @@ def test_the_latency_probe_times_a_typed_rho_until_the_page_shows_it(live_app: L
     # (and fails after 10 s otherwise); each move takes a positive, plausible time.
     from bench.browser import slider_latency
 
-    times = slider_latency(live_app.url, trials=3)
+    times = in_own_thread(slider_latency, live_app.url, trials=3)  # it starts a Playwright
     assert len(times.total) == len(times.server) == 3
     assert all(0 < ms < 5000 for ms in times.total), times
     # the server's part is found for every move, and is a part

@@ -1,5 +1,6 @@
-"""Helpers for the browser tests of the teaching features: one server and one Chromium per
-module (they are slow to start), where on the page a world point is drawn, the tab's session.
+"""Helpers for the browser tests: one Chromium per pytest worker, of which every test takes
+a fresh context (:func:`chromium`), a server for a module, where on the page a world point is
+drawn, the tab's session.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 import httpx
 import pytest
 from playwright.sync_api import (
+    Browser,
     BrowserContext,
     FrameLocator,
     Page,
@@ -46,25 +48,61 @@ def live_server(data_dir: Path) -> Iterator[LiveApp]:
         yield live
 
 
-@contextmanager
-def playwright_session() -> Iterator[Playwright]:
-    """One Playwright for the module (a second one cannot run in the same thread)."""
+_WORKER: dict[str, Any] = {}
+"""This pytest worker's Playwright and Chromium, started on first use (:func:`worker_chromium`)
+and stopped when the worker ends (``pytest_sessionfinish`` in tests/conftest.py)."""
+
+
+def worker_playwright() -> Playwright:
+    """The worker's one Playwright: a second one cannot run in the same thread (code that
+    starts its own, as ``bench.browser`` does, runs in a thread of its own:
+    :func:`in_own_thread`)."""
     if not CHROMIUM.is_file():
         pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
-    with sync_playwright() as playwright:
-        yield playwright
+    if "playwright" not in _WORKER:
+        _WORKER["playwright"] = sync_playwright().start()
+    playwright: Playwright = _WORKER["playwright"]
+    return playwright
+
+
+def worker_chromium() -> Browser:
+    """The worker's one headless Chromium (launched again if it has gone). Launching one
+    took 1.3 s and 2.1 core-s here, a context of a running one 0.36 s and 0.7 core-s."""
+    browser: Browser | None = _WORKER.get("chromium")
+    if browser is None or not browser.is_connected():
+        browser = worker_playwright().chromium.launch(
+            executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True)
+        _WORKER["chromium"] = browser
+    return browser
+
+
+def stop_worker_browser() -> None:
+    browser, playwright = _WORKER.pop("chromium", None), _WORKER.pop("playwright", None)
+    if browser is not None and browser.is_connected():
+        browser.close()
+    if playwright is not None:
+        playwright.stop()
 
 
 @contextmanager
-def chromium(playwright: Playwright, profile: Path, **options: Any) -> Iterator[BrowserContext]:
-    """A fresh headless Chromium with its own profile (1024 x 700 unless ``viewport=``)."""
-    context = playwright.chromium.launch_persistent_context(
-        str(profile), executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True,
-        **{"viewport": {"width": 1024, "height": 700}, **options})
+def chromium(**options: Any) -> Iterator[BrowserContext]:
+    """A fresh context of the worker's Chromium (1024 x 700 unless ``viewport=``): its own
+    cookies, storage and cache, as a fresh profile would have."""
+    context = worker_chromium().new_context(**{"viewport": {"width": 1024, "height": 700},
+                                               **options})
     try:
         yield context
     finally:
         context.close()
+
+
+def in_own_thread(function: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``function(*args, **kwargs)`` in a thread of its own, for code that starts its own
+    Playwright (it cannot start in the thread that runs the worker's)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1, thread_name_prefix="own-playwright") as pool:
+        return pool.submit(function, *args, **kwargs).result()
 
 
 def open_viewer(browser: BrowserContext, live: LiveApp, path: str = "") -> tuple[Page,
