@@ -76,7 +76,21 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=lambda item: -expected_seconds(item))
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """A test that is not a browser test runs with the worker's Chromium stopped: its
+    Playwright keeps an asyncio loop running in this thread, beside which ``asyncio.run()``
+    refuses to start. (Tests run longest first, so most browser tests run one after the
+    other and share one Chromium; see tests/support/browser.py.)"""
+    if item.get_closest_marker("browser") is None:
+        _stop_worker_browser()
+
+
 def pytest_sessionfinish() -> None:
+    _stop_worker_browser()
+
+
+def _stop_worker_browser() -> None:
     """Stop the worker's Chromium, if a browser test started it (tests/support/browser.py)."""
     import sys
 

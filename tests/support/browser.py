@@ -50,7 +50,8 @@ def live_server(data_dir: Path) -> Iterator[LiveApp]:
 
 _WORKER: dict[str, Any] = {}
 """This pytest worker's Playwright and Chromium, started on first use (:func:`worker_chromium`)
-and stopped when the worker ends (``pytest_sessionfinish`` in tests/conftest.py)."""
+and stopped before a test that is not a browser test and when the worker ends
+(tests/conftest.py)."""
 
 
 def worker_playwright() -> Playwright:
