@@ -17,6 +17,7 @@ if ! [ -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
+echo "tests/run.sh: installed in ${SECONDS} s"
 # compile the numba kernels once, beside the lint and the type check (each is single-threaded),
 # instead of in every pytest worker at once
 .venv/bin/python -m app.warmup &
@@ -24,6 +25,7 @@ warmup=$!
 .venv/bin/ruff check .
 .venv/bin/mypy
 wait "$warmup"
+echo "tests/run.sh: lint, type check and kernels done at ${SECONDS} s; pytest next"
 # both cores: one pytest worker per core, each with its own Chromium; an idle worker takes the
 # next test, longest first (tests/conftest.py), so neither core waits for the other at the end
 .venv/bin/pytest -n "${PYTEST_WORKERS:-auto}" --dist load --maxschedchunk 1 --durations=15 "$@"
