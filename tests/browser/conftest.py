@@ -19,7 +19,6 @@ from playwright.sync_api import BrowserContext, Page
 from app.web.server.in_thread import LiveApp
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-VIEWPORT = {"width": 1024, "height": 700}
 
 
 @pytest.fixture
@@ -27,7 +26,7 @@ def browser() -> Iterator[BrowserContext]:
     """A fresh context (1024 x 700) of this worker's headless Chromium."""
     from tests.support.browser import chromium
 
-    with chromium(viewport=VIEWPORT) as context:
+    with chromium() as context:
         yield context
 
 
@@ -59,7 +58,7 @@ def module_browser() -> Iterator[BrowserContext]:
     """One context (1024 x 700) of the worker's Chromium for a whole test module."""
     from tests.support.browser import chromium
 
-    with chromium(viewport=VIEWPORT) as context:
+    with chromium() as context:
         yield context
 
 

@@ -30,6 +30,7 @@ from app.web.session.session import Session
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
 CONNECT_TIMEOUT_MS = 60_000
+VIEWPORT = {"width": 1024, "height": 700}
 
 
 def wait_for(condition: Callable[[], Any], timeout: float = 20.0, what: str = "") -> Any:
@@ -87,10 +88,9 @@ def stop_worker_browser() -> None:
 
 @contextmanager
 def chromium(**options: Any) -> Iterator[BrowserContext]:
-    """A fresh context of the worker's Chromium (1024 x 700 unless ``viewport=``): its own
-    cookies, storage and cache, as a fresh profile would have."""
-    context = worker_chromium().new_context(**{"viewport": {"width": 1024, "height": 700},
-                                               **options})
+    """A fresh context of the worker's Chromium (:data:`VIEWPORT` unless ``viewport=``): its
+    own cookies, storage and cache, as a fresh profile would have."""
+    context = worker_chromium().new_context(**{"viewport": VIEWPORT, **options})
     try:
         yield context
     finally:
