@@ -9,14 +9,17 @@ apt_install() {
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$@" >/dev/null
 }
-# Debian's chromium for the browser tests (never Playwright's own download: it cannot work here)
-[ -x /usr/bin/chromium ] || apt_install chromium
 if ! [ -x .venv/bin/python ]; then
   # a bare Debian/Ubuntu python3 lacks ensurepip until python3-venv is installed
   python3 -m venv .venv 2>/dev/null || { rm -rf .venv; apt_install python3-venv; python3 -m venv .venv; }
 fi
+# Debian's chromium for the browser tests (never Playwright's own download: it cannot work
+# here), fetched and unpacked beside pip's work
+apt=""
+if ! [ -x /usr/bin/chromium ]; then apt_install chromium & apt=$!; fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
+if [ -n "$apt" ]; then wait "$apt"; fi
 echo "tests/run.sh: installed in ${SECONDS} s"
 # compile the numba kernels once, beside the lint and the type check (each is single-threaded),
 # instead of in every pytest worker at once
