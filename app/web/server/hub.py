@@ -88,6 +88,8 @@ class SessionHub:
         self._world = world
         self._settings = settings
         self._lock = threading.Lock()
+        self._worlds: tuple[int, list[str]] = (0, [])
+        """How many times :meth:`refresh_worlds` ran, and the names it offered last."""
         self._sessions: dict[str, Session] = {}
         self._views: dict[str, tuple[SessionView, SessionController]] = {}
         self._seeds = itertools.count(settings.seed)
@@ -142,12 +144,24 @@ class SessionHub:
         return self._presenter
 
     def refresh_worlds(self, names: list[str]) -> None:
-        """A world was saved: offer ``names`` in every world dropdown of every panel."""
+        """A world was saved: offer ``names`` in every world dropdown of every panel, and in
+        the panels being built meanwhile (:meth:`_register_panel`)."""
         with self._lock:
+            self._worlds = (self._worlds[0] + 1, list(names))
             panels = list(self._panels.values())
         for panel in panels:
-            panel.controls.offer_worlds(names)
-            panel.actions.offer_worlds(names)
+            _offer_worlds(panel, names)
+
+    def _register_panel(self, client_id: int, panel: _Controls, worlds_seen: int) -> None:
+        """Register a panel whose build began at refresh number ``worlds_seen``. A panel
+        reads the world names as it is built, and a refresh reaches only the panels already
+        registered: without this, a tab that opened during a REST save never offered the
+        new world."""
+        with self._lock:
+            self._panels[client_id] = panel
+            count, names = self._worlds
+        if count != worlds_seen:
+            _offer_worlds(panel, names)
 
     def world_options(self) -> set[str]:
         """The worlds every panel offers in both its world and its transfer-target dropdown."""
@@ -298,6 +312,7 @@ class SessionHub:
                 "are in use, so this tab has none. Close another tab, or reload this one "
                 "later.", order=-1)
             return
+        worlds_seen = self._worlds[0]
         session = self._new_session(f"{self._tab_prefix}{client.client_id}")
         canvas = self._fit_canvas(client)
         view, controller = self._attach(
@@ -306,8 +321,7 @@ class SessionHub:
         panel = self._controls(client.gui, session, view, controller, client.scene,
                                lambda client_id: client_id == client.client_id,
                                _downloader(client))
-        with self._lock:
-            self._panels[client.client_id] = panel
+        self._register_panel(client.client_id, panel, worlds_seen)
         session.start()
 
     # --- shared mode -------------------------------------------------------------------
@@ -354,6 +368,7 @@ class SessionHub:
         session = self._sessions[SHARED_SESSION_ID]
         view, controller = self._views[SHARED_SESSION_ID]
         with self._lock:
+            worlds_seen = self._worlds[0]
             previous = self._presenter
             self._presenter = client.client_id
             widgets = self._viewer_widgets.pop(client.client_id, [])
@@ -368,8 +383,7 @@ class SessionHub:
         panel = self._controls(client.gui, session, view, controller, self._server.scene,
                                lambda client_id: client_id == self._presenter,
                                _downloader(client))
-        with self._lock:
-            self._panels[client.client_id] = panel
+        self._register_panel(client.client_id, panel, worlds_seen)
         log.info("client %s is the presenter", client.client_id)
 
     def _add_viewer_widgets(self, client: viser.ClientHandle) -> None:
@@ -392,3 +406,8 @@ def _downloader(client: viser.ClientHandle) -> Callable[[str, bytes], None]:
     """A file to ``client``'s browser, saved at once (the click that asked was the
     person's; viser's default shows a link in a notification instead)."""
     return lambda name, data: client.send_file_download(name, data, save_immediately=True)
+
+
+def _offer_worlds(panel: _Controls, names: list[str]) -> None:
+    panel.controls.offer_worlds(names)
+    panel.actions.offer_worlds(names)
