@@ -74,6 +74,7 @@ def _bits(variant: Variant, *labels: str) -> int:
     return sum(1 << names.index(label) for label in labels)
 
 
+@pytest.mark.slow(seconds=10)
 @pytest.mark.parametrize("variant", VARIANTS)
 @settings(max_examples=2000, derandomize=True, deadline=None)
 @given(lines=segment_sets())

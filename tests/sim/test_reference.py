@@ -129,6 +129,7 @@ def test_kernel_matches_reference_on_random_segment_worlds(
     check_world(arrays, config, seed)
 
 
+@pytest.mark.slow(seconds=9)
 @property_settings(300)
 @given(arrays=office_worlds(), config=configs, seed=st.integers(0, 2**32 - 1))
 def test_kernel_matches_reference_on_office_like_worlds(

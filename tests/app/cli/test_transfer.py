@@ -33,6 +33,7 @@ def last_json(out: str) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
+@pytest.mark.slow(seconds=8)
 @pytest.mark.parametrize("method", ["vote", "weighted"])
 def test_transfer_json(method: str, trained: Path, tmp_path: Path,
                        capsys: pytest.CaptureFixture[str]) -> None:
@@ -57,6 +58,7 @@ def test_transfer_json(method: str, trained: Path, tmp_path: Path,
     assert meta["source"] == str(trained) and meta["conf"] == result["conf"]
 
 
+@pytest.mark.slow(seconds=8)
 def test_evaluate_goal_and_wander(trained: Path, tmp_path: Path,
                                   capsys: pytest.CaptureFixture[str]) -> None:
     run_cli(capsys, "transfer", "--policy", str(trained), "--out", str(tmp_path / "t"))

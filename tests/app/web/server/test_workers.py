@@ -57,6 +57,7 @@ async def _with_tabs(live: LiveApp, count: int, then: Any) -> Any:
         await asyncio.gather(*tasks, return_exceptions=True)
 
 
+@pytest.mark.slow(seconds=8)
 def test_tabs_are_spread_over_the_workers_and_rest_reaches_each(cluster: LiveApp) -> None:
     def check() -> list[str]:
         ids = sorted(s["id"] for s in _sessions(cluster))
@@ -90,6 +91,7 @@ def test_unknown_sessions_are_404_on_every_route(cluster: LiveApp) -> None:
         assert httpx.get(f"{cluster.url}api/sessions/{session_id}").status_code == 404
 
 
+@pytest.mark.slow(seconds=5)
 def test_worlds_and_policies_are_one_data_folder(cluster: LiveApp) -> None:
     world = httpx.get(cluster.url + "api/worlds/office").json()
     world["name"] = "cluster-world"
@@ -164,6 +166,7 @@ def test_workers_default_to_one_per_core(monkeypatch: pytest.MonkeyPatch,
         assert auto_workers(shared=True) == 1
 
 
+@pytest.mark.slow(seconds=7)
 @pytest.mark.parametrize("reading", reading_names())
 def test_the_workers_sessions_follow_serve_reading_and_switch_over_rest(
         reading: str, tmp_path: Path) -> None:
@@ -233,6 +236,7 @@ def _kill_worker(live: LiveApp, index: int) -> None:
     process.wait(10)
 
 
+@pytest.mark.slow(seconds=11)
 def test_a_worker_that_dies_is_started_again_with_ids_of_its_own(
         tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     """A worker killed (a crash, the OOM killer) took half the class's capacity for the rest of
@@ -265,6 +269,7 @@ def test_a_worker_that_dies_is_started_again_with_ids_of_its_own(
     assert "worker 1 ended" in caplog.text and "worker 1 started again" in caplog.text
 
 
+@pytest.mark.slow(seconds=7)
 def test_a_worker_that_keeps_dying_is_left_stopped_and_the_other_serves(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         caplog: pytest.LogCaptureFixture) -> None:

@@ -37,6 +37,7 @@ def _probe(core_index: int, pin: bool) -> dict[str, list[int] | float]:
     return result
 
 
+@pytest.mark.slow(seconds=7)
 def test_a_serving_process_runs_on_one_core_and_its_trainings_on_all() -> None:
     for index in (0, 1, 3):
         seen = _probe(index, pin=True)
