@@ -169,11 +169,15 @@ def _start_compiling() -> Any:
     """Compile (or load) the kernels from the start, in the background: the page answers
     meanwhile and a tab is set up once they are there (app.warmup.wait_until_ready; the
     worker processes wait for the file the environment names)."""
+    import atexit
+    import shutil
     import tempfile
 
     from app import warmup
 
     folder = tempfile.mkdtemp(prefix="rlpr-lab-kernels-")
+    # as long as the server: every serve had left one behind in the temporary folder
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
     os.environ[warmup.READY_MARKER] = os.path.join(folder, "ready")
     return warmup.start_compiling()
 

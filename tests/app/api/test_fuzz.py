@@ -4,7 +4,9 @@ no request reaches the last-resort error handler."""
 
 from __future__ import annotations
 
+import atexit
 import logging
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -14,7 +16,8 @@ from hypothesis import HealthCheck, settings
 
 from tests.support.api import make_client, policy_file, world_json
 
-DATA_DIR = Path(tempfile.mkdtemp(prefix="rlpr-fuzz-"))
+DATA_DIR = Path(tempfile.mkdtemp(prefix="rlpr-fuzz-"))  # made at import: schema needs it
+atexit.register(shutil.rmtree, DATA_DIR, ignore_errors=True)
 _client = make_client(DATA_DIR)
 # something to find: a user world, a policy and a run
 assert _client.post("/api/worlds", json=world_json("mine")).status_code == 201

@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from app.commands.serve import auto_workers
+from app.warmup import READY_MARKER
 from bench.clients import process_tree
 
 
@@ -23,6 +24,7 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+@pytest.mark.slow(seconds=7)
 def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
     port = _free_port()
     env = {**os.environ, "XDG_DATA_HOME": str(tmp_path)}
@@ -54,6 +56,8 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
         assert page.status_code == 200 and "RLPR Lab" in page.text
         workers = [pid for pid in process_tree(process.pid) if pid != process.pid]
         assert len(workers) == health.json()["workers"]
+        marker = _environ(workers[0])[READY_MARKER]  # where "kernels ready" is written
+        assert Path(marker).parent.is_dir()
     finally:
         # Ctrl+C at a terminal: SIGINT to every process of the foreground process group
         os.killpg(process.pid, signal.SIGINT)
@@ -66,6 +70,12 @@ def test_rlpr_lab_serve_starts_serves_and_stops(tmp_path: Path) -> None:
     while any(Path(f"/proc/{pid}").exists() for pid in workers):
         assert time.monotonic() < deadline, "a worker outlived the server"
         time.sleep(0.1)
+    assert not Path(marker).parent.exists()  # its temporary folder went with the server
+
+
+def _environ(pid: int) -> dict[str, str]:
+    entries = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    return dict(e.decode().partition("=")[::2] for e in entries if b"=" in e)
 
 
 @pytest.mark.parametrize("port", ["-1", "65536", "99999"])
