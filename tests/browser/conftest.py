@@ -18,8 +18,6 @@ from playwright.sync_api import BrowserContext, Page
 
 from app.web.server.in_thread import LiveApp
 
-ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-
 
 @pytest.fixture
 def browser() -> Iterator[BrowserContext]:
@@ -33,12 +31,10 @@ def browser() -> Iterator[BrowserContext]:
 @pytest.fixture
 def screenshot(request: pytest.FixtureRequest) -> Callable[[Page, str], Path]:
     """``screenshot(page, "step")`` saves tests/artifacts/<test>-<step>.png and returns it."""
+    from tests.support.browser import screenshot
 
     def take(page: Page, step: str) -> Path:
-        ARTIFACTS.mkdir(exist_ok=True)
-        path = ARTIFACTS / f"{request.node.name}-{step}.png"
-        page.screenshot(path=str(path))
-        return path
+        return screenshot(page, f"{request.node.name}-{step}")
 
     return take
 
