@@ -25,7 +25,13 @@ from playwright.sync_api import (
 )
 
 from app.web import WebSettings
-from app.web.server.in_thread import CHROMIUM, CHROMIUM_ARGS, LiveApp, serve_in_thread
+from app.web.server.in_thread import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    HEADLESS_SHELL,
+    LiveApp,
+    serve_in_thread,
+)
 from app.web.session.session import Session
 
 ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
@@ -59,12 +65,19 @@ def worker_playwright() -> Playwright:
     """The worker's one Playwright: a second one cannot run in the same thread (code that
     starts its own, as ``bench.browser`` does, runs in a thread of its own:
     :func:`in_own_thread`)."""
-    if not CHROMIUM.is_file():
-        pytest.fail(f"browser tests need Chromium at {CHROMIUM} (apt-get install -y chromium)")
+    if not browser_executable().is_file():
+        pytest.fail(f"browser tests need Chromium at {HEADLESS_SHELL} or {CHROMIUM} "
+                    "(apt-get install -y chromium-headless-shell)")
     if "playwright" not in _WORKER:
         _WORKER["playwright"] = sync_playwright().start()
     playwright: Playwright = _WORKER["playwright"]
     return playwright
+
+
+def browser_executable() -> Path:
+    """The Chromium the browser tests drive: Debian's headless shell if it is installed (what
+    tests/run.sh installs), else Debian's Chromium."""
+    return HEADLESS_SHELL if HEADLESS_SHELL.is_file() else CHROMIUM
 
 
 def worker_chromium() -> Browser:
@@ -73,7 +86,7 @@ def worker_chromium() -> Browser:
     browser: Browser | None = _WORKER.get("chromium")
     if browser is None or not browser.is_connected():
         browser = worker_playwright().chromium.launch(
-            executable_path=str(CHROMIUM), args=CHROMIUM_ARGS, headless=True)
+            executable_path=str(browser_executable()), args=CHROMIUM_ARGS, headless=True)
         _WORKER["chromium"] = browser
     return browser
 

@@ -18,7 +18,12 @@ from app.web.server.main import create_app, server_config
 from app.web.server.settings import WebSettings
 
 CHROMIUM = Path("/usr/bin/chromium")
-"""Debian's Chromium, what the browser tests and the latency benchmark drive."""
+"""Debian's Chromium, what the benchmarks drive (and the browser tests without
+:data:`HEADLESS_SHELL`)."""
+HEADLESS_SHELL = Path("/usr/bin/chromium-headless-shell")
+"""Debian's headless-only build of the same Chromium (package ``chromium-headless-shell``),
+what the browser tests drive when it is there: the same pages without the browser's own UI.
+Two browser test files took 171-196 core-s with it, 205-222 with :data:`CHROMIUM`."""
 CHROMIUM_ARGS = [
     "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
     "--disable-quic", "--no-first-run", "--disable-background-networking",
