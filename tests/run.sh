@@ -13,12 +13,16 @@ if ! [ -x .venv/bin/python ]; then
   # a bare Debian/Ubuntu python3 lacks ensurepip until python3-venv is installed
   python3 -m venv .venv 2>/dev/null || { rm -rf .venv; apt_install python3-venv; python3 -m venv .venv; }
 fi
-# Debian's Chromium and its headless shell (what the browser tests drive; never Playwright's
-# own download: it cannot work here), fetched and unpacked beside pip's work
+# Debian's Chromium for the browser tests (never Playwright's own download: it cannot work
+# here), and its headless shell where this Debian has it (what the tests then drive: the same
+# pages for less CPU), fetched and unpacked beside pip's work
+browsers() {
+  apt_install chromium
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium-headless-shell \
+    >/dev/null 2>&1 || echo "tests/run.sh: no chromium-headless-shell here; the tests drive chromium"
+}
 apt=""
-if ! [ -x /usr/bin/chromium ] || ! [ -x /usr/bin/chromium-headless-shell ]; then
-  apt_install chromium chromium-headless-shell & apt=$!
-fi
+if ! [ -x /usr/bin/chromium ]; then browsers & apt=$!; fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
 if [ -n "$apt" ]; then wait "$apt"; fi
