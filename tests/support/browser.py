@@ -67,7 +67,8 @@ def worker_playwright() -> Playwright:
     :func:`in_own_thread`)."""
     if not browser_executable().is_file():
         pytest.fail(f"browser tests need Chromium at {HEADLESS_SHELL} or {CHROMIUM} "
-                    "(apt-get install -y chromium-headless-shell)")
+                    "(apt-get install -y chromium, and chromium-headless-shell where Debian "
+                    "has it; bash tests/run.sh does both)")
     if "playwright" not in _WORKER:
         _WORKER["playwright"] = sync_playwright().start()
     playwright: Playwright = _WORKER["playwright"]
